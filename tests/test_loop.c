@@ -20,6 +20,39 @@ static double truth[MAX_STEPS][3];
 static fgs_pose est[MAX_STEPS];
 static int steps;
 static double range_m = 25;
+static uint32_t run_seed = 1;
+
+/* One run's figures, for the median over GA seeds: a single run is one
+ * draw of the GA (a loop accepted at one seed is missed at another). */
+typedef struct outcome {
+    double mean_m, mean_deg, worst_m, worst_deg;
+    unsigned accepted;
+} outcome;
+
+#define SEEDS 5
+
+static int cmp_double(const void *a, const void *b)
+{
+    double d = *(const double *)a - *(const double *)b;
+    return d < 0 ? -1 : (d > 0 ? 1 : 0);
+}
+
+/* Median of one field over the runs. */
+static double median(const outcome *o, size_t offset)
+{
+    double v[SEEDS];
+    int i;
+    for (i = 0; i < SEEDS; i++) v[i] = *(const double *)((const char *)&o[i] + offset);
+    qsort(v, SEEDS, sizeof v[0], cmp_double);
+    return v[SEEDS / 2];
+}
+
+/* GA seeds first..first+SEEDS-1; FGS_TEST_SEED moves the window (sweeps). */
+static uint32_t first_seed(void)
+{
+    const char *e = getenv("FGS_TEST_SEED");
+    return e != NULL ? (uint32_t)strtoul(e, NULL, 10) : 1u;
+}
 
 typedef struct walker {
     double tx, ty, tt, ox, oy, ot;
@@ -32,6 +65,7 @@ static void start(bool loops)
     fgs_slam_config_default(&cfg);
     cfg.map_width = cfg.map_height = 800; /* 40 m */
     cfg.keyframes = MAX_STEPS;
+    cfg.seed = run_seed;
     cfg.loop.enabled = loops && getenv("FGS_TEST_NO_LOOPS") == NULL; /* diagnostics: the same walk without */
     cfg.loop.min_path_m = FGS_R(10.0);
     cfg.fitness_beams = 45; /* a weaker registration: it drifts, the loop must fix it */
@@ -75,6 +109,17 @@ static void move(walker *w, double ds, double dth)
                       (unsigned)e->matched_id, (int)e->verdict, FGS_TO_DOUBLE(e->correction.x),
                       FGS_TO_DOUBLE(e->correction.y), FGS_TO_DOUBLE(e->correction.theta) * 57.3,
                       FGS_TO_DOUBLE(e->match));
+        if (e->matched_id < (uint32_t)steps) {
+            /* what the correction should be: the old keyframe's pose (+) the true relative motion */
+            fgs_pose o = fgs_slam_keyframe(&slam, (uint16_t)e->matched_id)->pose, now = fgs_slam_keyframe(&slam, (uint16_t)e->scan_id)->pose, rel, want, corr;
+            double dx = w->tx - truth[e->matched_id][0], dy = w->ty - truth[e->matched_id][1], c0 = cos(truth[e->matched_id][2]), s0 = sin(truth[e->matched_id][2]);
+            rel.x = FGS_FROM_DOUBLE(c0 * dx + s0 * dy);
+            rel.y = FGS_FROM_DOUBLE(-s0 * dx + c0 * dy);
+            rel.theta = FGS_FROM_DOUBLE(w->tt - truth[e->matched_id][2]);
+            fgs_pose_compose(&o, &rel, &want);
+            fgs_pose_between(&now, &want, &corr);
+            print_message("      true correction %.3f %.3f %.2f deg\n", FGS_TO_DOUBLE(corr.x), FGS_TO_DOUBLE(corr.y), FGS_TO_DOUBLE(corr.theta) * 57.3);
+        }
     }
     truth[steps][0] = w->tx;
     truth[steps][1] = w->ty;
@@ -92,7 +137,7 @@ static void run(walker *w, int n, double ds, int turn)
 
 /* Worst error of relative poses between scans that see the same place
  * (truth within 1.5 m and 30 deg) but are at least `gap` scans apart. */
-static double mean_m;
+static double mean_m, mean_deg;
 
 static void revisit_error(int gap, double *worst_m, double *worst_deg, int *pairs)
 {
@@ -100,7 +145,7 @@ static void revisit_error(int gap, double *worst_m, double *worst_deg, int *pair
     const fgs_keyframe *k0 = fgs_slam_keyframe(&slam, 0);
     *worst_m = *worst_deg = 0;
     *pairs = 0;
-    mean_m = 0;
+    mean_m = mean_deg = 0;
     assert_int_equal(fgs_slam_keyframe_count(&slam), steps);
     for (i = 0; i < steps; i++) {
         est[i] = fgs_slam_keyframe(&slam, (uint16_t)i)->pose;
@@ -120,11 +165,15 @@ static void revisit_error(int gap, double *worst_m, double *worst_deg, int *pair
             ea = fabs(atan2(sin(FGS_TO_DOUBLE(r.theta) - dt), cos(FGS_TO_DOUBLE(r.theta) - dt))) * 57.29578;
             if (e > *worst_m) *worst_m = e;
             mean_m += e;
+            mean_deg += ea;
             if (ea > *worst_deg) *worst_deg = ea;
             (*pairs)++;
         }
     }
-    if (*pairs > 0) mean_m /= *pairs;
+    if (*pairs > 0) {
+        mean_m /= *pairs;
+        mean_deg /= *pairs;
+    }
 }
 
 /* Square corridor loop: 14 m centre line, 2 m wide, notches so that the
@@ -135,11 +184,14 @@ static void square_world(void)
     synth_clear(&world);
     synth_box(&world, -8, -8, 8, 8);
     synth_box(&world, -6, -6, 6, 6);
-    for (k = -5; k <= 5; k += 3) {
-        synth_box(&world, k, -8, k + 0.4, -7.7); /* pillars on the outer walls */
-        synth_box(&world, 7.7, k, 8, k + 0.4);
-        synth_box(&world, -k, 7.7, -k + 0.4, 8);
-        synth_box(&world, -8, -k, -7.7, -k + 0.4);
+    /* pillars on the outer walls, irregularly spaced: a period within the
+     * loop's search reach would alias */
+    static const double at[] = {-5.0, -2.6, 0.9, 3.1, 5.2};
+    for (k = 0; k < 5; k++) {
+        synth_box(&world, at[k], -8, at[k] + 0.4, -7.7);
+        synth_box(&world, 7.7, at[(k + 1) % 5] * 0.9, 8, at[(k + 1) % 5] * 0.9 + 0.4);
+        synth_box(&world, -at[(k + 2) % 5], 7.7, -at[(k + 2) % 5] + 0.4, 8);
+        synth_box(&world, -8, -at[(k + 3) % 5] * 0.8, -7.7, -at[(k + 3) % 5] * 0.8 + 0.4);
     }
 }
 
@@ -166,48 +218,66 @@ static void lap(walker *w, int sides)
     for (s = 0; s < sides; s++) run(w, 34, 0.4, +1);
 }
 
-static void test_square_loop_closes(void **state)
+static void square_run(outcome *o)
 {
     walker w = {-7, -7, 0, 3, 4, 0.5};
-    double m, deg;
     int pairs;
-    (void)state;
     square_world();
     start(true);
     move(&w, 0, 0);
     lap(&w, 5); /* once round and along the first side again */
     fgs_slam_finish(&slam);
-    revisit_error(60, &m, &deg, &pairs);
-    print_message("square loop: %d revisit pairs, mean %.3f m, worst %.3f m %.2f deg; loops accepted %u, corrections %u\n",
-                  pairs, mean_m, m, deg, (unsigned)slam.loop.stats.accepted, (unsigned)slam.loop.stats.corrections);
+    revisit_error(60, &o->worst_m, &o->worst_deg, &pairs);
+    o->mean_m = mean_m;
+    o->mean_deg = mean_deg;
+    o->accepted = (unsigned)slam.loop.stats.accepted;
+    print_message("square loop, seed %u: %d revisit pairs, mean %.3f m %.2f deg, worst %.3f m %.2f deg; loops accepted %u, corrections %u\n",
+                  (unsigned)run_seed, pairs, mean_m, mean_deg, o->worst_m, o->worst_deg, o->accepted,
+                  (unsigned)slam.loop.stats.corrections);
     assert_true(pairs > 0);
-    assert_true(slam.loop.stats.accepted >= 1);
-    assert_true(mean_m < 0.12); /* without loop closure: 0.42 m (FGS_TEST_NO_LOOPS=1) */
-    assert_true(m < 0.25);
-    assert_true(deg < 1.5);
 }
 
-static void test_figure_eight_closes_both_loops(void **state)
+static void test_square_loop_closes(void **state)
+{
+    outcome o[SEEDS];
+    int i;
+    (void)state;
+    for (i = 0; i < SEEDS; i++) {
+        run_seed = first_seed() + (uint32_t)i;
+        square_run(&o[i]);
+        assert_true(o[i].accepted >= 1); /* every run finds the loop */
+    }
+    /* without loop closure (FGS_TEST_NO_LOOPS=1), over seeds 1-30: mean
+     * 0.069-0.49 m (median 0.165), worst 1.3-3.8 deg (median 2.4) */
+    assert_true(median(o, offsetof(outcome, mean_m)) < 0.06);
+    assert_true(median(o, offsetof(outcome, worst_m)) < 0.2);
+    assert_true(median(o, offsetof(outcome, worst_deg)) < 2.0);
+}
+
+static void eight_run(outcome *o)
 {
     /* two square loops side by side sharing the middle corridor x in [-1, 1] */
     walker w = {0, -7, 0, -2, 1, 0.2};
-    double m, deg;
     int pairs;
-    (void)state;
     synth_clear(&world);
     synth_box(&world, -15, -8, 15, 8);
     synth_box(&world, -13, -6, -1, 6);
     synth_box(&world, 1, -6, 13, 6);
     {
-        /* pillars every 2.5 m on the outer walls, so a corridor's length can be told */
+        /* pillars 1.7-3.1 m apart on the outer walls and in the shared
+         * corridor, so a corridor's length can be told; irregular, since a
+         * period within the loop's search reach would alias (that is the
+         * corridor test's subject, not this one's) */
+        static const double gap[] = {1.9, 2.8, 2.2, 3.1, 1.7, 2.6, 2.0, 2.9, 2.4};
         double k;
-        for (k = -13.5; k <= 13.5; k += 2.5) {
+        int i;
+        for (k = -13.5, i = 0; k <= 13.5; k += gap[i % 9], i++) {
             synth_box(&world, k, 7.7, k + 0.3, 8);
-            synth_box(&world, k + 1.2, -8, k + 1.5, -7.7);
+            synth_box(&world, -k + 1.2, -8, -k + 1.5, -7.7);
         }
-        for (k = -5.5; k <= 5.5; k += 2.5) {
+        for (k = -5.5, i = 3; k <= 5.5; k += gap[i % 9], i++) {
             synth_box(&world, -15, k, -14.7, k + 0.3);
-            synth_box(&world, 14.7, k + 1.2, 15, k + 1.5);
+            synth_box(&world, 14.7, -k + 1.2, 15, -k + 1.5);
             synth_box(&world, -1, k + 0.6, -0.8, k + 0.9); /* the shared corridor */
         }
     }
@@ -224,14 +294,35 @@ static void test_figure_eight_closes_both_loops(void **state)
     go_to(&w, 0, 7);
     go_to(&w, 0, -3);
     fgs_slam_finish(&slam);
-    revisit_error(60, &m, &deg, &pairs);
-    print_message("figure eight: %d revisit pairs, mean %.3f m, worst %.3f m %.2f deg; loops accepted %u, corrections %u\n",
-                  pairs, mean_m, m, deg, (unsigned)slam.loop.stats.accepted, (unsigned)slam.loop.stats.corrections);
+    revisit_error(60, &o->worst_m, &o->worst_deg, &pairs);
+    o->mean_m = mean_m;
+    o->mean_deg = mean_deg;
+    o->accepted = (unsigned)slam.loop.stats.accepted;
+    print_message("figure eight, seed %u: %d revisit pairs, mean %.3f m %.2f deg, worst %.3f m %.2f deg; loops accepted %u, corrections %u\n",
+                  (unsigned)run_seed, pairs, mean_m, mean_deg, o->worst_m, o->worst_deg, o->accepted,
+                  (unsigned)slam.loop.stats.corrections);
     assert_true(pairs > 0);
-    assert_true(slam.loop.stats.accepted >= 2); /* both loops */
-    assert_true(mean_m < 0.08); /* without loop closure: 0.18 m */
-    assert_true(m < 0.2);
-    assert_true(deg < 2.0);
+}
+
+static void test_figure_eight_closes_both_loops(void **state)
+{
+    outcome o[SEEDS];
+    double accepted[SEEDS];
+    int i;
+    (void)state;
+    for (i = 0; i < SEEDS; i++) {
+        run_seed = first_seed() + (uint32_t)i;
+        eight_run(&o[i]);
+        assert_true(o[i].accepted >= 1);
+        accepted[i] = o[i].accepted;
+    }
+    qsort(accepted, SEEDS, sizeof accepted[0], cmp_double);
+    assert_true(accepted[SEEDS / 2] >= 2); /* both loops, in most runs */
+    /* without loop closure, seeds 1-30: mean 0.073-1.02 m (median 0.45),
+     * worst 0.92-8.2 deg (median 4.7) */
+    assert_true(median(o, offsetof(outcome, mean_m)) < 0.08);
+    assert_true(median(o, offsetof(outcome, worst_m)) < 0.2);
+    assert_true(median(o, offsetof(outcome, worst_deg)) < 2.0);
 }
 
 static void test_featureless_corridor_does_not_close_falsely(void **state)

@@ -57,6 +57,14 @@ static void local_error(double (*a)[3], double (*b)[3], int n, double *m, double
     *deg /= n - 1;
 }
 
+static uint32_t ga_seed = 1;
+
+static int cmp_double(const void *a, const void *b)
+{
+    double d = *(const double *)a - *(const double *)b;
+    return d < 0 ? -1 : (d > 0 ? 1 : 0);
+}
+
 static int run_n(int scans, bool odometry_only, bool loops, double *m, double *deg)
 {
     fgs_carmen_reader *r = NULL;
@@ -71,6 +79,7 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
     cfg.map_width = cfg.map_height = 1600;
     cfg.keyframes = (uint16_t)scans;
     cfg.odometry_only = odometry_only;
+    cfg.seed = ga_seed;
     cfg.loop.enabled = loops;
     bytes = fgs_slam_bytes_needed(&cfg);
     mem = malloc(bytes);
@@ -145,19 +154,34 @@ static double revisit_error(int n)
     return sum / pairs;
 }
 
+#define LOOP_SEEDS 5
+
+/* The median over GA seeds (FGS_TEST_SEED moves the window): one run is a
+ * draw of the GA, the loop accepted at one seed and missed at another. */
 static void test_loop_closure_on_the_real_aces_loop(void **state)
 {
-    double m, deg, with, without;
+    double m, deg, with[LOOP_SEEDS], local[LOOP_SEEDS], without[LOOP_SEEDS];
+    uint32_t first = getenv("FGS_TEST_SEED") != NULL ? (uint32_t)strtoul(getenv("FGS_TEST_SEED"), NULL, 10) : 1u;
+    int i;
     (void)state;
-    assert_int_equal(run_n(LOOP_SCANS, false, false, &m, &deg), LOOP_SCANS);
-    without = revisit_error(LOOP_SCANS);
-    assert_int_equal(run_n(LOOP_SCANS, false, true, &m, &deg), LOOP_SCANS);
-    with = revisit_error(LOOP_SCANS);
-    print_message("ACES %d scans: revisit error %.4f m with loops, %.4f m without (%u loops accepted)\n", LOOP_SCANS,
-                  with, without, (unsigned)slam.loop.stats.accepted);
-    assert_true(with < 0.10);
-    assert_true(with <= without);
-    assert_true(m < 0.045); /* and the local error stays low */
+    for (i = 0; i < LOOP_SEEDS; i++) {
+        ga_seed = first + (uint32_t)i;
+        assert_int_equal(run_n(LOOP_SCANS, false, false, &m, &deg), LOOP_SCANS);
+        without[i] = revisit_error(LOOP_SCANS);
+        assert_int_equal(run_n(LOOP_SCANS, false, true, &local[i], &deg), LOOP_SCANS);
+        with[i] = revisit_error(LOOP_SCANS);
+        print_message("ACES %d scans, seed %u: revisit error %.4f m with loops (%u loops accepted), %.4f m without\n",
+                      LOOP_SCANS, (unsigned)ga_seed, with[i], (unsigned)slam.loop.stats.accepted, without[i]);
+    }
+    ga_seed = 1;
+    qsort(with, LOOP_SEEDS, sizeof with[0], cmp_double);
+    qsort(local, LOOP_SEEDS, sizeof local[0], cmp_double);
+    qsort(without, LOOP_SEEDS, sizeof without[0], cmp_double);
+    print_message("ACES %d scans: median revisit error %.4f m with loops, %.4f m without\n", LOOP_SCANS,
+                  with[LOOP_SEEDS / 2], without[LOOP_SEEDS / 2]);
+    assert_true(with[LOOP_SEEDS / 2] < 0.10);
+    assert_true(with[LOOP_SEEDS / 2] <= without[LOOP_SEEDS / 2]);
+    assert_true(local[LOOP_SEEDS / 2] < 0.045); /* and the local error stays low */
 }
 
 static void test_registration_stays_close_to_corrected_poses(void **state)

@@ -59,6 +59,7 @@ static const int head_roles[] = { R_DRIFT, R_ROT, R_VTH };
 typedef struct step {
     double dx, dy, dth, dt;
     double e_s, e_th;
+    double r_s, r_th; /* the last model run's radii for the step */
 } step;
 
 typedef struct steps {
@@ -75,6 +76,7 @@ typedef struct options {
     const char *name;
     double coverage;
     double surface;
+    double pushes;
     bool scale_only;
     bool evaluate;
 } options;
@@ -91,6 +93,8 @@ static void usage(FILE *f)
                "  --coverage P     share of steps each radius must cover, 0.5..0.999 (default 0.95)\n"
                "  --surface S      surface input during the fit, 0..1 (default 0, the predictor's)\n"
                "  --scale-only     keep the model's proportions, fit one factor per radius\n"
+               "  --drop-pushes K  after a first fit, leave out steps with an error over K times\n"
+               "                   their radius (pushes the encoders never saw), then fit again\n"
                "  --evaluate       only print coverage and sample counts of --fis on the logs\n"
                "  --name NAME      engine name in the FLL (default: the base's + _calibrated)\n"
                "  -o FILE          write the FLL here (default: stdout)\n");
@@ -289,7 +293,7 @@ typedef struct evaluation {
 } evaluation;
 
 /* Per step and role: the output's value (0 for absent roles). */
-static int run_model(const fgs_fuzzy *model, double surface, const steps *st, double *out /* n x 9 */,
+static int run_model(const fgs_fuzzy *model, double surface, steps *st, double *out /* n x 9 */,
                      evaluation *ev)
 {
     fgs_predictor_config cfg;
@@ -302,7 +306,7 @@ static int run_model(const fgs_fuzzy *model, double surface, const steps *st, do
         return EXIT_INPUT;
     }
     for (i = 0; i < st->n; i++) {
-        const step *s = &st->s[i];
+        step *s = &st->s[i];
         fgs_pose m;
         fgs_prediction p;
         double r_s, r_th;
@@ -325,6 +329,8 @@ static int run_model(const fgs_fuzzy *model, double surface, const steps *st, do
         }
         r_s = FGS_TO_DOUBLE(p.step_r_s_m);
         r_th = FGS_TO_DOUBLE(p.step_r_theta_rad);
+        s->r_s = r_s;
+        s->r_th = r_th;
         cs += s->e_s <= r_s;
         ct += s->e_th <= r_th;
         cj += s->e_s <= r_s && s->e_th <= r_th;
@@ -622,6 +628,11 @@ static int parse_args(int argc, char **argv, options *o)
                 fprintf(stderr, "fgslam-calibrate: --coverage takes 0.5..0.999\n");
                 return EXIT_USAGE;
             }
+        } else if (strcmp(a, "--drop-pushes") == 0) {
+            if (!parse_double(argv[++i], 1.5, 100.0, &o->pushes)) {
+                fprintf(stderr, "fgslam-calibrate: --drop-pushes takes 1.5..100\n");
+                return EXIT_USAGE;
+            }
         } else if (strcmp(a, "--surface") == 0) {
             if (!parse_double(argv[++i], 0.0, 1.0, &o->surface)) {
                 fprintf(stderr, "fgslam-calibrate: --surface takes 0..1\n");
@@ -675,6 +686,49 @@ static int write_fll(const options *o)
     return code;
 }
 
+/* Leaves out the steps whose error is over k times the radius the last run
+ * gave them: a push, motion the encoders never saw, is the recovery
+ * search's job (slam.h), and would widen every radius to cover it. */
+static size_t drop_pushes(steps *st, double k)
+{
+    size_t i, kept = 0;
+    for (i = 0; i < st->n; i++) {
+        const step *s = &st->s[i];
+        if (s->e_s <= k * s->r_s && s->e_th <= k * s->r_th) {
+            st->s[kept++] = *s;
+        }
+    }
+    i = st->n - kept;
+    st->n = kept;
+    return i;
+}
+
+static void free_group(group *g)
+{
+    free(g->f);
+    free(g->e);
+    free(g->ratio);
+    memset(g, 0, sizeof *g);
+}
+
+/* Fits both radii of the base model to the steps into `fitted`. */
+static int fit(const options *o, steps *st, double *out, group *gp, group *gh, evaluation *e1)
+{
+    int code = run_model(&base, o->surface, st, out, NULL);
+    free_group(gp);
+    free_group(gh);
+    gp->target = gh->target = o->coverage;
+    if (code == 0) code = setup_group(gp, pos_roles, 2, st, out, true);
+    if (code == 0) code = setup_group(gh, head_roles, 3, st, out, false);
+    if (code == 0) {
+        fitted = base;
+        apply_group(gp, o->scale_only);
+        apply_group(gh, o->scale_only);
+        code = run_model(&fitted, o->surface, st, NULL, e1);
+    }
+    return code;
+}
+
 int main(int argc, char **argv)
 {
     options o;
@@ -714,28 +768,25 @@ int main(int argc, char **argv)
         report(o.evaluate ? "model" : "base", &e0);
     }
     if (code == 0 && !o.evaluate) {
-        gp.target = gh.target = o.coverage;
-        code = setup_group(&gp, pos_roles, 2, &st, out, true);
-        if (code == 0) {
-            code = setup_group(&gh, head_roles, 3, &st, out, false);
-        }
-        if (code == 0) {
-            fitted = base;
-            apply_group(&gp, o.scale_only);
-            apply_group(&gh, o.scale_only);
-            code = run_model(&fitted, o.surface, &st, NULL, &e1);
+        code = fit(&o, &st, out, &gp, &gh, &e1);
+        if (code == 0 && o.pushes > 0) {
+            size_t all = st.n, dropped = drop_pushes(&st, o.pushes);
+            fprintf(stderr, "fgslam-calibrate: %lu of %lu steps left out as pushes (error over %.1f x the radius)\n",
+                    (unsigned long)dropped, (unsigned long)all, o.pushes);
+            if (dropped > 0 && st.n < 20) {
+                fprintf(stderr, "fgslam-calibrate: %lu steps are too few to fit anything\n", (unsigned long)st.n);
+                code = EXIT_INPUT;
+            } else if (dropped > 0) {
+                code = fit(&o, &st, out, &gp, &gh, &e1);
+            }
         }
         if (code == 0) {
             report("calibrated", &e1);
             code = write_fll(&o);
         }
     }
-    free(gp.f);
-    free(gp.e);
-    free(gp.ratio);
-    free(gh.f);
-    free(gh.e);
-    free(gh.ratio);
+    free_group(&gp);
+    free_group(&gh);
     free(out);
     free(st.s);
     return code;

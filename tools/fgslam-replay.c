@@ -44,6 +44,7 @@ typedef struct options {
     bool have_seed;
     double max_range_m;
     long keyframes;
+    long min_samples;
     const char *fis;     /* Fuzzy Predictor model (FLL), NULL: built-in */
     bool no_loops;
     bool loops;
@@ -71,6 +72,7 @@ static void usage(FILE *f)
             "  --seed N            GA random seed\n"
             "  --max-range M       laser maximum range, overriding the log\n"
             "  --keyframes N       keyframe ring capacity (default: the library's)\n"
+            "  --min-samples N     fewest candidate poses per scan, 1..%d (default: the library's)\n"
             "  --fis FILE          Fuzzy Predictor model in FLL (default: the built-in one)\n"
             "  --loops             loop closure on (the default)\n"
             "  --snapshot          also write map.fgsmap (a checked snapshot: fgslam-map loads it)\n"
@@ -78,7 +80,8 @@ static void usage(FILE *f)
             "  --loop-detector D   geometric | heading (the thesis') | both\n"
             "  --loop-correction C graph | backward (the thesis')\n"
             "  --strict            stop at the first malformed line (exit 2)\n"
-            "  --quiet             no progress or summary\n");
+            "  --quiet             no progress or summary\n",
+            FGS_GA_MAX_POP);
 }
 
 static bool parse_double(const char *s, double *out)
@@ -165,6 +168,11 @@ static bool option_value(options *o, const char *a, const char *v)
         }
     } else if (strcmp(a, "--fis") == 0) {
         o->fis = v;
+    } else if (strcmp(a, "--min-samples") == 0) {
+        if (!parse_long(v, &o->min_samples) || o->min_samples < 1 || o->min_samples > FGS_GA_MAX_POP) {
+            fprintf(stderr, "fgslam-replay: --min-samples takes 1..%d, not %s\n", FGS_GA_MAX_POP, v);
+            return false;
+        }
     } else if (strcmp(a, "--keyframes") == 0) {
         if (!parse_long(v, &o->keyframes) || o->keyframes < 1 || o->keyframes > 65535) {
             fprintf(stderr, "fgslam-replay: --keyframes takes 1..65535, not %s\n", v);
@@ -185,6 +193,7 @@ static int parse_args(int argc, char **argv, options *o)
     o->map_cells = 2048;
     o->resolution_m = 0.05;
     o->keyframes = -1;
+    o->min_samples = -1;
     o->loop_correction = -1;
     for (i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -366,6 +375,12 @@ int main(int argc, char **argv)
     scfg.odometry_only = o.odometry_only;
     if (o.have_seed) {
         scfg.seed = (uint32_t)o.seed;
+    }
+    if (o.min_samples > 0) {
+        scfg.predictor.min_samples = (uint16_t)o.min_samples;
+        if (scfg.predictor.max_samples < scfg.predictor.min_samples) {
+            scfg.predictor.max_samples = scfg.predictor.min_samples;
+        }
     }
     if (o.keyframes > 0) {
         scfg.keyframes = (uint16_t)o.keyframes;
