@@ -273,6 +273,20 @@ static void polish(ga_run *r, fgs_ga_chromosome *best)
     }
 }
 
+void fgs_ga_polish(const fgs_ga_config *cfg, fgs_ga_fitness_fn fitness, void *ctx, fgs_ga_chromosome *best,
+                   uint32_t *evaluations)
+{
+    ga_run r;
+    if (cfg == NULL || fitness == NULL || best == NULL) return;
+    r.cfg = cfg;
+    r.fit = fitness;
+    r.ctx = ctx;
+    r.rng = NULL;
+    r.evals = 0;
+    polish(&r, best);
+    if (evaluations != NULL) *evaluations += r.evals;
+}
+
 fgs_result fgs_ga_run(const fgs_ga_config *cfg, fgs_ga_workspace *ws, const fgs_pose *initial, size_t count,
                       fgs_ga_fitness_fn fitness, void *ctx, fgs_rng *rng, fgs_ga_result *out)
 {

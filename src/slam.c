@@ -16,6 +16,7 @@ void fgs_slam_config_default(fgs_slam_config *cfg)
     cfg->max_step_m = FGS_R(10.0);
     cfg->min_match = FGS_R(0.5);
     cfg->fitness_beams = 361;
+    cfg->search_beams = 181;
     cfg->prior_weight = 100000;
     cfg->prior_sigma_m = FGS_R(0.25);
     cfg->prior_sigma_rad = FGS_R(0.35);
@@ -57,7 +58,7 @@ fgs_result fgs_slam_init(fgs_slam *s, const fgs_slam_config *cfg, void *buf, siz
     uint8_t *p;
     fgs_pose origin;
     fgs_result rc;
-    if (s == NULL || cfg == NULL || buf == NULL || need == 0 || cfg->fitness_beams == 0 || cfg->recover_beams == 0 ||
+    if (s == NULL || cfg == NULL || buf == NULL || need == 0 || cfg->fitness_beams == 0 || cfg->search_beams == 0 || cfg->recover_beams == 0 ||
         fgs_is_bad(cfg->resolution_m) || fgs_is_bad(cfg->max_step_m) || cfg->max_step_m <= 0) {
         return FGS_ERR_ARG;
     }
@@ -333,16 +334,35 @@ fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
         fgs_pose_compose(&s->pose, &motion, &center);
         if (!s->cfg.odometry_only) {
             size_t n = 0;
-            fgs_fitness_prepare(&s->fitness, &s->grid, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
+            uint16_t fine = fgs_slam_stride(scan, s->cfg.fitness_beams);
+            uint16_t coarse = fgs_slam_stride(scan, s->cfg.search_beams);
+            fgs_ga_config gc = s->cfg.ga;
+            fgs_fitness_prepare(&s->fitness, &s->grid, scan, coarse > fine ? coarse : fine);
             fgs_fitness_set_prior(&s->fitness, &center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad,
                                   s->cfg.prior_weight);
             rc = fgs_predictor_sample(&info.prediction, &center, &s->rng, s->samples, FGS_GA_MAX_POP, &n);
             if (rc != FGS_OK) {
                 return rc;
             }
-            rc = fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, &ga);
+            if (coarse > fine) gc.polish_steps = 0; /* the polish runs on every beam, below */
+            rc = fgs_ga_run(&gc, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, &ga);
             if (rc != FGS_OK) {
                 return rc;
+            }
+            if (coarse > fine) {
+                /* the generations find the basin; sub-cell accuracy needs
+                 * every beam: re-score the best on them and polish it */
+                fgs_ga_chromosome b;
+                fgs_fitness_prepare(&s->fitness, &s->grid, scan, fine);
+                fgs_fitness_set_prior(&s->fitness, &center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad,
+                                      s->cfg.prior_weight);
+                b.pose = ga.best;
+                b.fitness = fgs_fitness_eval(&s->fitness, &b.pose);
+                ga.evaluations++;
+                fgs_ga_polish(&s->cfg.ga, fgs_slam_fitness_cb, &s->fitness, &b, &ga.evaluations);
+                ga.best = b.pose;
+                ga.best_fitness = b.fitness;
+                ga.elite[0] = b;
             }
             have_ga = true;
             info.samples = (uint16_t)n;

@@ -69,4 +69,10 @@ FGS_API fgs_result fgs_ga_run(const fgs_ga_config *cfg, fgs_ga_workspace *ws, co
                               size_t count, fgs_ga_fitness_fn fitness, void *ctx, fgs_rng *rng,
                               fgs_ga_result *out);
 
+/* The greedy polish alone (what fgs_ga_run ends with), from *best with its
+ * fitness under `fitness`: cfg->polish_steps halvings of epsilon / 2 and
+ * upsilon / 2. Adds the evaluations to *evaluations (may be NULL). */
+FGS_API void fgs_ga_polish(const fgs_ga_config *cfg, fgs_ga_fitness_fn fitness, void *ctx, fgs_ga_chromosome *best,
+                           uint32_t *evaluations);
+
 #endif /* FGS_GA_H */

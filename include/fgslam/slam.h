@@ -44,7 +44,8 @@ typedef struct fgs_slam_config {
     bool zeroed_buffer;         /* the caller's buffer is all zero (static or calloc): init skips clearing it */
     fgs_real max_step_m;        /* a larger odometry jump is rejected */
     fgs_real min_match;         /* match share at or above which the predictor resets */
-    uint16_t fitness_beams;     /* beams the fitness uses at most (stride chosen per scan) */
+    uint16_t fitness_beams;     /* beams the fitness uses at most (stride chosen per scan) ... */
+    uint16_t search_beams;      /* ... and the GA's generations (fewer: cheaper), the polish all of them */
     int32_t prior_weight;       /* motion prior (fitness units) at prior_sigma from the odometry; 0 = off */
     fgs_real prior_sigma_m;     /* a weak tie-breaker, not the predictor's radii: */
     fgs_real prior_sigma_rad;   /* it must not pull a good match back to odometry */
