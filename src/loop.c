@@ -19,6 +19,7 @@ void fgs_loop_config_default(fgs_loop_config *cfg)
     cfg->render_keyframes = 12;
     cfg->render_radius_m = FGS_R(6.0);
     cfg->min_match = FGS_R(0.7);
+    cfg->confirm_slack = FGS_R(0.1);
     cfg->ambiguity = FGS_R(0.97);
     cfg->agree_m = FGS_R(0.10);
     cfg->agree_rad = FGS_DEG(2.0);
@@ -487,7 +488,7 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     const fgs_keyframe *now = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1));
     const fgs_keyframe *old;
     int32_t ci = -1;
-    bool heading = false, ambiguous = false;
+    bool heading = false, ambiguous = false, confirming;
     fgs_pose corrected, correction, world;
     fgs_real match = 0;
     fgs_loop_event *ev = &info->loop;
@@ -532,7 +533,10 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     ev->correction = correction;
     ev->match = match;
     ev->heading_detector = heading;
-    if (match < c->min_match) {
+    confirming = L->pending && L->pending_scan + 1 == now->id && agree(c, &world, &L->pending_correction);
+    /* the scan confirming a pending correction may match a little less: the
+     * same correction found twice is evidence of its own */
+    if (match < c->min_match - (confirming ? c->confirm_slack : 0)) {
         ev->verdict = FGS_LOOP_REJECT_WEAK;
         L->stats.rejected_weak++;
         L->pending = false;

@@ -98,6 +98,13 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
         o.y = FGS_FROM_DOUBLE(odom[1]);
         o.theta = FGS_FROM_DOUBLE(odom[2]);
         assert_int_equal(fgs_slam_update(&slam, &o, &rec.scan, &out), FGS_OK);
+        if (getenv("FGS_TEST_VERBOSE") && fgs_slam_last_step(&slam)->loop.verdict != FGS_LOOP_NONE) {
+            const fgs_loop_event *e = &fgs_slam_last_step(&slam)->loop;
+            print_message("  scan %u ~ %u verdict %d correction %.3f %.3f %.2f deg match %.2f\n", (unsigned)e->scan_id,
+                          (unsigned)e->matched_id, (int)e->verdict, FGS_TO_DOUBLE(e->correction.x),
+                          FGS_TO_DOUBLE(e->correction.y), FGS_TO_DOUBLE(e->correction.theta) * 57.3,
+                          FGS_TO_DOUBLE(e->match));
+        }
         est[n][0] = FGS_TO_DOUBLE(out.x);
         est[n][1] = FGS_TO_DOUBLE(out.y);
         est[n][2] = FGS_TO_DOUBLE(out.theta);

@@ -61,6 +61,7 @@ typedef struct fgs_loop_config {
     uint16_t render_keyframes;  /* old keyframes either side of the candidate in the local map */
     fgs_real render_radius_m;
     fgs_real min_match;         /* share of beams on the old structure */
+    fgs_real confirm_slack;     /* ... less this for the scan that confirms a pending correction */
     fgs_real ambiguity;         /* a second basin scoring >= this share of the best rejects */
     fgs_real min_self_constraint; /* the scan's self-fit must fall by this share when shifted 0.3 m (corridors) */
     fgs_real agree_m;           /* two consecutive corrections agree within ... */
