@@ -209,7 +209,7 @@ static void test_writes_every_output_with_one_line_per_scan(void **state)
     fp = fopen(out_file(f, "stats.csv"), "r");
     assert_non_null(fp);
     assert_non_null(fgets(line, sizeof line, fp));
-    assert_string_equal(line, "index,t,r_s,r_theta,samples,generations,evaluations,best_fitness,match,time_us\n");
+    assert_string_equal(line, "index,t,r_s,r_theta,samples,generations,evaluations,best_fitness,match,time_us,recovery,map_skipped\n");
     fclose(fp);
 }
 

@@ -441,7 +441,7 @@ int main(int argc, char **argv)
         goto done;
     }
     stats_open = true;
-    fprintf(stats.f, "index,t,r_s,r_theta,samples,generations,evaluations,best_fitness,match,time_us\n");
+    fprintf(stats.f, "index,t,r_s,r_theta,samples,generations,evaluations,best_fitness,match,time_us,recovery,map_skipped\n");
     free(path);
     path = join(o.dir, "loops.csv");
     if (path == NULL || fgs_export_file_open(&loops, path, err, sizeof err) != FGS_OK) {
@@ -516,10 +516,11 @@ int main(int argc, char **argv)
         rows[nrows].pose = from_core(&pose);
         {
             const fgs_slam_step_info *s = fgs_slam_last_step(&slam);
-            fprintf(stats.f, "%lu,%.6f,%.4f,%.5f,%u,%u,%lu,%ld,%.4f,%.0f\n", (unsigned long)s->id, rec->timestamp,
+            fprintf(stats.f, "%lu,%.6f,%.4f,%.5f,%u,%u,%lu,%ld,%.4f,%.0f,%d,%d\n", (unsigned long)s->id, rec->timestamp,
                     FGS_TO_DOUBLE(s->prediction.r_s_m), FGS_TO_DOUBLE(s->prediction.r_theta_rad),
                     (unsigned)s->samples, (unsigned)s->generations, (unsigned long)s->evaluations,
-                    (long)s->best_fitness, FGS_TO_DOUBLE(s->match), 1e6 * (t2 - t1));
+                    (long)s->best_fitness, FGS_TO_DOUBLE(s->match), 1e6 * (t2 - t1),
+                    s->recovered ? 2 : (s->recovery_tried ? 1 : 0), s->map_skipped ? 1 : 0);
             if (s->loop.verdict != FGS_LOOP_NONE) {
                 static const char *const verdict[] = {"none", "pending", "accepted", "weak", "ambiguous", "disagree"};
                 fprintf(loops.f, "%lu,%lu,%s,%s,%.4f,%.4f,%.3f,%.4f\n", (unsigned long)s->loop.scan_id,
