@@ -1016,9 +1016,12 @@ static double gauss(uint32_t *s)
 
 typedef struct cal_step {
     double dx, dy, dth, dt, e_s, e_th;
+    bool push;
 } cal_step;
 
-static int write_calibration_data(const char *log, const char *truth, cal_step *st, int n)
+/* push_every > 0: every push_every-th step the robot is also pushed 0.6 m
+ * sideways and turned 25 deg, which the odometry never sees. */
+static int write_calibration_data(const char *log, const char *truth, cal_step *st, int n, int push_every)
 {
     FILE *fl = fopen(log, "w"), *ft = fopen(truth, "w");
     double tx = 0, ty = 0, tth = 0, ox = 5, oy = 5, oth = 0, t = 10.0;
@@ -1042,6 +1045,12 @@ static int write_calibration_data(const char *log, const char *truth, cal_step *
             tx += len * cos(tth);
             ty += len * sin(tth);
             tth += turn;
+            st[i].push = push_every > 0 && i % push_every == push_every - 1;
+            if (st[i].push) {
+                tx -= 0.6 * sin(tth);
+                ty += 0.6 * cos(tth);
+                tth += 0.436;
+            }
             ox += (len + ex) * cos(oth) - ey * sin(oth);
             oy += (len + ex) * sin(oth) + ey * cos(oth);
             oth += turn + eth;
@@ -1049,8 +1058,8 @@ static int write_calibration_data(const char *log, const char *truth, cal_step *
             st[i].dy = ey;
             st[i].dth = turn + eth;
             st[i].dt = 2.0;
-            st[i].e_s = hypot(ex, ey);
-            st[i].e_th = fabs(eth);
+            st[i].e_s = st[i].push ? hypot(ex, ey - 0.6) : hypot(ex, ey);
+            st[i].e_th = st[i].push ? fabs(eth - 0.436) : fabs(eth);
             t += 2.0;
         }
     }
@@ -1064,12 +1073,14 @@ static int write_calibration_data(const char *log, const char *truth, cal_step *
 static void coverage(const fgs_fuzzy *model, const cal_step *st, int n, double k, double *cs, double *ct, double *mean_rs)
 {
     fgs_predictor_config cfg;
-    int i, a_s = 0, a_t = 0;
+    int i, a_s = 0, a_t = 0, m = 0;
     double sum = 0.0;
     fgs_predictor_config_default(&cfg);
     assert_int_equal(fgs_predictor_init_engine(&q, &cfg, model), FGS_OK);
     for (i = 0; i < n; i++) {
         fgs_prediction r;
+        if (st[i].push) continue; /* not odometry error: left out of the share */
+        m++;
         fgs_predictor_reset(&q);
         {
             fgs_pose m;
@@ -1082,9 +1093,9 @@ static void coverage(const fgs_fuzzy *model, const cal_step *st, int n, double k
         a_t += st[i].e_th <= k * FGS_TO_DOUBLE(r.step_r_theta_rad);
         sum += FGS_TO_DOUBLE(r.step_r_s_m);
     }
-    *cs = (double)a_s / n;
-    *ct = (double)a_t / n;
-    *mean_rs = sum / n;
+    *cs = (double)a_s / m;
+    *ct = (double)a_t / m;
+    *mean_rs = sum / m;
 }
 
 static void test_calibration_covers_the_stated_share_and_no_more(void **state)
@@ -1097,7 +1108,7 @@ static void test_calibration_covers_the_stated_share_and_no_more(void **state)
     snprintf(log, sizeof log, "%s/cal.log", dir);
     snprintf(truth, sizeof truth, "%s/cal.tum", dir);
     snprintf(fll, sizeof fll, "%s/cal.fll", dir);
-    write_calibration_data(log, truth, st, N);
+    write_calibration_data(log, truth, st, N, 0);
     assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.9 -o %s 2>/dev/null", bin_dir(), log, truth, fll), 0);
     assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
     assert_int_equal(fgs_predictor_check_engine(&a), FGS_OK);
@@ -1114,6 +1125,40 @@ static void test_calibration_covers_the_stated_share_and_no_more(void **state)
     assert_int_equal(run("%s/fgslam-calibrate %s 2>/dev/null", bin_dir(), log), 1);
     assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 2 2>/dev/null", bin_dir(), log, truth), 1);
     assert_int_equal(run("%s/fgslam-calibrate %s %s/missing.tum 2>/dev/null", bin_dir(), log, dir), 2);
+}
+
+/* Pushes (4 % of the steps, 0.6 m and 25 deg the odometry never saw) widen
+ * every radius to cover them; --drop-pushes leaves them out and fits what
+ * is left about as the push-free data are fitted. */
+static void test_calibration_can_leave_pushes_out(void **state)
+{
+    enum { N = 600 };
+    static cal_step st[N], clean[N];
+    char log[128], truth[128], fll[128];
+    double cs, ct, rs_clean, rs_push, rs_drop;
+    (void)state;
+    snprintf(log, sizeof log, "%s/cal.log", dir);
+    snprintf(truth, sizeof truth, "%s/cal.tum", dir);
+    snprintf(fll, sizeof fll, "%s/cal.fll", dir);
+    write_calibration_data(log, truth, clean, N, 0);
+    assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.95 -o %s 2>/dev/null", bin_dir(), log, truth, fll), 0);
+    assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
+    coverage(&a, clean, N, 1.0, &cs, &ct, &rs_clean);
+    write_calibration_data(log, truth, st, N, 25);
+    assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.95 -o %s 2>/dev/null", bin_dir(), log, truth, fll), 0);
+    assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
+    coverage(&a, st, N, 1.0, &cs, &ct, &rs_push);
+    assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.95 --drop-pushes 2 -o %s 2>/dev/null", bin_dir(), log,
+                         truth, fll),
+                     0);
+    assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
+    coverage(&a, st, N, 1.0, &cs, &ct, &rs_drop);
+    print_message("mean r_s: %.4f m without pushes, %.4f with, %.4f with --drop-pushes 2 (covering %.3f / %.3f)\n",
+                  rs_clean, rs_push, rs_drop, cs, ct);
+    assert_true(rs_push > 1.15 * rs_clean); /* the pushes widen it (1.24 x here) */
+    assert_true(rs_drop < 1.1 * rs_clean && rs_drop > 0.9 * rs_clean); /* left out, it is the clean fit */
+    assert_true(cs >= 0.9 && ct >= 0.9);                            /* and covers the odometry error */
+    assert_int_equal(run("%s/fgslam-calibrate %s %s --drop-pushes 1 2>/dev/null", bin_dir(), log, truth), 1);
 }
 
 int main(void)
@@ -1141,6 +1186,7 @@ int main(void)
         cmocka_unit_test(test_eval_prints_fld_rows_with_nan_where_nothing_fired),
         cmocka_unit_test(test_replay_uses_the_fis_model),
         cmocka_unit_test(test_calibration_covers_the_stated_share_and_no_more),
+        cmocka_unit_test(test_calibration_can_leave_pushes_out),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

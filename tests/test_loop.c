@@ -218,23 +218,30 @@ static void lap(walker *w, int sides)
     for (s = 0; s < sides; s++) run(w, 34, 0.4, +1);
 }
 
-static void square_run(outcome *o)
+/* Ends a run: finish, score the revisits, print. */
+static void finish_run(const char *name, outcome *o)
 {
-    walker w = {-7, -7, 0, 3, 4, 0.5};
     int pairs;
-    square_world();
-    start(true);
-    move(&w, 0, 0);
-    lap(&w, 5); /* once round and along the first side again */
     fgs_slam_finish(&slam);
     revisit_error(60, &o->worst_m, &o->worst_deg, &pairs);
     o->mean_m = mean_m;
     o->mean_deg = mean_deg;
     o->accepted = (unsigned)slam.loop.stats.accepted;
-    print_message("square loop, seed %u: %d revisit pairs, mean %.3f m %.2f deg, worst %.3f m %.2f deg; loops accepted %u, corrections %u\n",
-                  (unsigned)run_seed, pairs, mean_m, mean_deg, o->worst_m, o->worst_deg, o->accepted,
+    print_message("%s, seed %u: %d revisit pairs, mean %.3f m %.2f deg, worst %.3f m %.2f deg; loops accepted %u, "
+                  "corrections %u\n",
+                  name, (unsigned)run_seed, pairs, mean_m, mean_deg, o->worst_m, o->worst_deg, o->accepted,
                   (unsigned)slam.loop.stats.corrections);
     assert_true(pairs > 0);
+}
+
+static void square_run(outcome *o)
+{
+    walker w = {-7, -7, 0, 3, 4, 0.5};
+    square_world();
+    start(true);
+    move(&w, 0, 0);
+    lap(&w, 5); /* once round and along the first side again */
+    finish_run("square loop", o);
 }
 
 static void test_square_loop_closes(void **state)
@@ -258,7 +265,6 @@ static void eight_run(outcome *o)
 {
     /* two square loops side by side sharing the middle corridor x in [-1, 1] */
     walker w = {0, -7, 0, -2, 1, 0.2};
-    int pairs;
     synth_clear(&world);
     synth_box(&world, -15, -8, 15, 8);
     synth_box(&world, -13, -6, -1, 6);
@@ -293,15 +299,7 @@ static void eight_run(outcome *o)
     go_to(&w, -14, 7);
     go_to(&w, 0, 7);
     go_to(&w, 0, -3);
-    fgs_slam_finish(&slam);
-    revisit_error(60, &o->worst_m, &o->worst_deg, &pairs);
-    o->mean_m = mean_m;
-    o->mean_deg = mean_deg;
-    o->accepted = (unsigned)slam.loop.stats.accepted;
-    print_message("figure eight, seed %u: %d revisit pairs, mean %.3f m %.2f deg, worst %.3f m %.2f deg; loops accepted %u, corrections %u\n",
-                  (unsigned)run_seed, pairs, mean_m, mean_deg, o->worst_m, o->worst_deg, o->accepted,
-                  (unsigned)slam.loop.stats.corrections);
-    assert_true(pairs > 0);
+    finish_run("figure eight", o);
 }
 
 static void test_figure_eight_closes_both_loops(void **state)
