@@ -6,10 +6,14 @@ usage: python3 bench/compare.py A.txt B.txt [--fail-ate 1.0] [--max-ratio 1.10]
 A single run is not a measurement: the GA is stochastic and a run either converges or
 loses the map (ATE of metres), so run.py's "worst" line compares failure luck. This
 prints, over every run of each table (several seeds, every log and level): the number
-of failed runs (ATE > --fail-ate m), the median of each error over all runs, and the
-mean of each error over the runs that did not fail; then B / A for each. Exit 1 if a
-median or a mean of B exceeds A by more than --max-ratio, or B fails more often than
-two standard deviations of the difference of two counts allow (2 sqrt(fA + fB)).
+of failed runs (ATE > --fail-ate m), the median of each error over all runs, the mean of
+each error over the runs that did not fail, and per log and level the median over its
+seeds, summarised by the geometric mean of those medians' ratios B / A. The pooled
+median mixes logs whose errors sit apart (csail's revisit rotation is ~1.8 deg by its
+truth, the others' ~0.4), so it can jump from one log's values to another's between two
+builds that agree log by log; it is printed, not judged. Exit 1 if the per-group figure
+or the mean of B exceeds A by more than --max-ratio, or B fails more often than two
+standard deviations of the difference of two counts allow (2 sqrt(fA + fB)).
 """
 import argparse, math, statistics, sys
 
@@ -22,7 +26,8 @@ def load(path):
         w = line.split()
         if len(w) == 11 and w[3].isdigit():
             try:
-                runs.append(dict(zip(COLS, (float(x) for x in w[6:11])), tag="%s-%s-%s" % (w[0], w[1], w[2])))
+                runs.append(dict(zip(COLS, (float(x) for x in w[6:11])), tag="%s-%s-%s" % (w[0], w[1], w[2]),
+                                 group="%s %s" % (w[0], w[1])))
             except ValueError:
                 pass
     return runs
@@ -35,6 +40,21 @@ def summary(runs, fail_ate):
     return len(runs), len(runs) - len(good), med, mean
 
 
+def grouped(ra, rb):
+    """Geometric mean over the log x level groups of median(B) / median(A)."""
+    ga, gb = {}, {}
+    for r in ra:
+        ga.setdefault(r["group"], []).append(r)
+    for r in rb:
+        gb.setdefault(r["group"], []).append(r)
+    out = {}
+    for c in COLS:
+        logs = [math.log(statistics.median(x[c] for x in gb[g]) / statistics.median(x[c] for x in ga[g]))
+                for g in ga if g in gb and statistics.median(x[c] for x in ga[g]) > 0]
+        out[c] = math.exp(sum(logs) / len(logs)) if logs else float("nan")
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("a")
@@ -42,17 +62,22 @@ def main():
     ap.add_argument("--fail-ate", type=float, default=1.0)
     ap.add_argument("--max-ratio", type=float, default=1.10)
     a = ap.parse_args()
-    sa, sb = summary(load(a.a), a.fail_ate), summary(load(a.b), a.fail_ate)
+    ra, rb = load(a.a), load(a.b)
+    sa, sb = summary(ra, a.fail_ate), summary(rb, a.fail_ate)
     worse = []
     print("%-28s %5s %6s  %s" % ("", "runs", "failed", "  ".join("%9s" % c for c in COLS)))
     for name, s in (("A " + a.a, sa), ("B " + a.b, sb)):
         print("%-28s %5d %6d" % (name[-28:], s[0], s[1]))
         print("%-28s %5s %6s  %s" % ("  median, all runs", "", "", "  ".join("%9.4f" % s[2][c] for c in COLS)))
         print("%-28s %5s %6s  %s" % ("  mean, runs not failed", "", "", "  ".join("%9.4f" % s[3][c] for c in COLS)))
-    for label, i in (("median B/A", 2), ("mean B/A (not failed)", 3)):
+    for label, i in (("median B/A (pooled)", 2), ("mean B/A (not failed)", 3)):
         ratios = [sb[i][c] / sa[i][c] if sa[i][c] > 0 else float("nan") for c in COLS]
         print("%-28s %5s %6s  %s" % (label, "", "", "  ".join("%9.3f" % r for r in ratios)))
-        worse += ["%s %s %.3f" % (label, c, r) for c, r in zip(COLS, ratios) if r > a.max_ratio]
+        if i == 3:
+            worse += ["%s %s %.3f" % (label, c, r) for c, r in zip(COLS, ratios) if r > a.max_ratio]
+    g = grouped(ra, rb)
+    print("%-28s %5s %6s  %s" % ("per log+level median B/A", "", "", "  ".join("%9.3f" % g[c] for c in COLS)))
+    worse += ["per log+level median B/A %s %.3f" % (c, g[c]) for c in COLS if g[c] > a.max_ratio]
     if sb[1] - sa[1] > 2 * math.sqrt(sa[1] + sb[1]):
         worse.append("B failed %d runs, A %d" % (sb[1], sa[1]))
     for w in worse:
