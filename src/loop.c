@@ -14,7 +14,7 @@ void fgs_loop_config_default(fgs_loop_config *cfg)
     cfg->reach_per_m = FGS_R(0.03);
     cfg->reach_max_m = FGS_R(5.0);
     cfg->search_rad = FGS_DEG(10.0);
-    cfg->verify_every = 5;
+    cfg->verify_every = 2;
     cfg->verify_after_ok = 20;
     cfg->render_keyframes = 12;
     cfg->render_radius_m = FGS_R(6.0);
