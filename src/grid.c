@@ -67,7 +67,17 @@ size_t fgs_grid_bytes_needed(int32_t width, int32_t height)
     return (n + 1u) / 2u + n + 2u * coarse_cells(width, height);
 }
 
-void fgs_grid_clear(fgs_grid *g)
+static void forget_seen(fgs_grid *g)
+{
+    g->seen_min_x = g->width;
+    g->seen_min_y = g->height;
+    g->seen_max_x = -1;
+    g->seen_max_y = -1;
+    g->occupied = 0;
+}
+
+/* Every byte of the grid: for a buffer of unknown content. */
+static void clear_all(fgs_grid *g)
 {
     size_t n = (size_t)g->width * (size_t)g->height, i;
     for (i = 0; i < (n + 1u) / 2u; i++) {
@@ -81,11 +91,47 @@ void fgs_grid_clear(fgs_grid *g)
         g->coarse_count[i] = 0;
         g->coarse_field[i] = 0;
     }
-    g->seen_min_x = g->width;
-    g->seen_min_y = g->height;
-    g->seen_max_x = -1;
-    g->seen_max_y = -1;
-    g->occupied = 0;
+    forget_seen(g);
+}
+
+static int32_t clamp_to(int32_t v, int32_t lo, int32_t hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* Only what was written can be non-zero: the seen box, the field's radius
+ * around it and the coarse field's around that. A map rebuilt after a loop
+ * closure clears the part the robot has mapped, not the whole buffer (whose
+ * untouched pages stay untouched). */
+void fgs_grid_clear(fgs_grid *g)
+{
+    int32_t x0, x1, y0, y1, y, cw = g->coarse_width;
+    if (g->seen_max_x < g->seen_min_x || g->seen_max_y < g->seen_min_y) {
+        forget_seen(g);
+        return;
+    }
+    x0 = clamp_to(g->seen_min_x - R, 0, g->width - 1);
+    x1 = clamp_to(g->seen_max_x + R, 0, g->width - 1);
+    y0 = clamp_to(g->seen_min_y - R, 0, g->height - 1);
+    y1 = clamp_to(g->seen_max_y + R, 0, g->height - 1);
+    for (y = y0; y <= y1; y++) {
+        size_t row = (size_t)y * (size_t)g->width, i;
+        for (i = (row + (size_t)x0) / 2u; i <= (row + (size_t)x1) / 2u; i++) {
+            g->cells[i] = 0; /* a whole byte: a neighbour nibble outside the box is 0 already */
+        }
+        for (i = row + (size_t)x0; i <= row + (size_t)x1; i++) {
+            g->field[i] = 0;
+        }
+    }
+    x0 = clamp_to(g->seen_min_x / FGS_GRID_COARSE - R, 0, cw - 1);
+    x1 = clamp_to(g->seen_max_x / FGS_GRID_COARSE + R, 0, cw - 1);
+    y0 = clamp_to(g->seen_min_y / FGS_GRID_COARSE - R, 0, g->coarse_height - 1);
+    y1 = clamp_to(g->seen_max_y / FGS_GRID_COARSE + R, 0, g->coarse_height - 1);
+    for (y = y0; y <= y1; y++) {
+        size_t i;
+        for (i = (size_t)y * (size_t)cw + (size_t)x0; i <= (size_t)y * (size_t)cw + (size_t)x1; i++) {
+            g->coarse_count[i] = 0;
+            g->coarse_field[i] = 0;
+        }
+    }
+    forget_seen(g);
 }
 
 static fgs_result setup(fgs_grid *g, void *buf, size_t bytes, int32_t width, int32_t height,
@@ -112,13 +158,9 @@ static fgs_result setup(fgs_grid *g, void *buf, size_t bytes, int32_t width, int
     g->origin_y = origin->y;
     kernel_init(g);
     if (zeroed) {
-        g->seen_min_x = g->width;
-        g->seen_min_y = g->height;
-        g->seen_max_x = -1;
-        g->seen_max_y = -1;
-        g->occupied = 0;
+        forget_seen(g);
     } else {
-        fgs_grid_clear(g);
+        clear_all(g);
     }
     return FGS_OK;
 }

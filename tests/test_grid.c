@@ -245,6 +245,39 @@ static void test_no_return_beams_are_not_traced(void **state)
     assert_int_equal(g.seen_max_x, -1);
 }
 
+/* Clear zeroes only the seen box and the fields' reach around it, and
+ * that is every byte a scan wrote: the whole buffer is zero afterwards,
+ * wherever the scans went (near an edge too), and the guards are intact. */
+static void test_clear_leaves_every_byte_zero(void **state)
+{
+    fgs_grid g;
+    /* arcs of hits 1 m away: the box's extreme cells are hits, whose field
+     * reaches past the box; the third scan leaves the map */
+    fgs_pose p[3] = {{FGS_R(0.0), FGS_R(0.0), FGS_R(3.14159)}, {FGS_R(0.2), FGS_R(0.1), FGS_R(1.5708)}, {FGS_R(1.55), FGS_R(-1.15), FGS_R(-0.7)}};
+    uint16_t i;
+    int k;
+    size_t j, n = (W * H + 1) / 2 + W * H + 2 * COARSE;
+    (void)state;
+    make(&g);
+    assert_int_equal(fgs_scan_init(&scan, 90, FGS_R(-1.5), FGS_R(0.0349), FGS_R(30)), FGS_OK);
+    for (i = 0; i < 90; i++) {
+        assert_int_equal(fgs_scan_set_range_mm(&scan, i, 1000, NULL), FGS_OK);
+    }
+    for (k = 0; k < 3; k++) {
+        assert_int_equal(fgs_grid_add_scan(&g, &p[k], &scan, NULL), FGS_OK);
+    }
+    assert_true(g.occupied > 0);
+    fgs_grid_clear(&g);
+    for (j = 0; j < n; j++) {
+        assert_int_equal(mem[GUARD + j], 0);
+    }
+    assert_int_equal(g.occupied, 0);
+    assert_true(g.seen_max_x < g.seen_min_x);
+    guards_intact();
+    fgs_grid_clear(&g); /* nothing seen: a no-op */
+    guards_intact();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -260,6 +293,7 @@ int main(void)
         cmocka_unit_test(test_ray_update_marks_free_path_and_hit_end),
         cmocka_unit_test(test_beams_leaving_the_map_are_clipped_and_counted),
         cmocka_unit_test(test_no_return_beams_are_not_traced),
+        cmocka_unit_test(test_clear_leaves_every_byte_zero),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
