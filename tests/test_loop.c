@@ -40,12 +40,19 @@ static int cmp_double(const void *a, const void *b)
     return d < 0 ? -1 : (d > 0 ? 1 : 0);
 }
 
+typedef enum field { MEAN_M, WORST_M, WORST_DEG } field;
+
+static double pick(const outcome *o, field f)
+{
+    return f == MEAN_M ? o->mean_m : (f == WORST_M ? o->worst_m : o->worst_deg);
+}
+
 /* Median of one field over the runs. */
-static double median(const outcome *o, size_t offset)
+static double median(const outcome *o, field f)
 {
     double v[SEEDS];
     int i;
-    for (i = 0; i < SEEDS; i++) v[i] = *(const double *)((const char *)&o[i] + offset);
+    for (i = 0; i < SEEDS; i++) v[i] = pick(&o[i], f);
     qsort(v, SEEDS, sizeof v[0], cmp_double);
     return v[SEEDS / 2];
 }
@@ -263,9 +270,9 @@ static void test_square_loop_closes(void **state)
     }
     /* without loop closure (FGS_TEST_NO_LOOPS=1), over seeds 1-30: mean
      * 0.069-0.49 m (median 0.165), worst 1.3-3.8 deg (median 2.4) */
-    assert_true(median(o, offsetof(outcome, mean_m)) < 0.06);
-    assert_true(median(o, offsetof(outcome, worst_m)) < 0.2);
-    assert_true(median(o, offsetof(outcome, worst_deg)) < 2.0);
+    assert_true(median(o, MEAN_M) < 0.06);
+    assert_true(median(o, WORST_M) < 0.2);
+    assert_true(median(o, WORST_DEG) < 2.0);
 }
 
 static void eight_run(outcome *o)
@@ -341,9 +348,9 @@ static void test_figure_eight_closes_the_nested_loop(void **state)
     assert_true(inner >= SEEDS - 1); /* (one run of 60 missed it: seed 53) */
     /* without loop closure, seeds 1-30: mean 0.073-1.02 m (median 0.45),
      * worst 0.92-8.2 deg (median 4.7) */
-    assert_true(median(o, offsetof(outcome, mean_m)) < 0.08);
-    assert_true(median(o, offsetof(outcome, worst_m)) < 0.2);
-    assert_true(median(o, offsetof(outcome, worst_deg)) < 2.0);
+    assert_true(median(o, MEAN_M) < 0.08);
+    assert_true(median(o, WORST_M) < 0.2);
+    assert_true(median(o, WORST_DEG) < 2.0);
 }
 
 static void test_featureless_corridor_does_not_close_falsely(void **state)

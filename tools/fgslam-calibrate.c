@@ -261,6 +261,7 @@ static int read_pair(const char *log, const char *truth, steps *st)
                 s.dt = step_dt(prev_us, rec->scan.stamp_us);
                 s.e_s = hypot(a.x - b.x, a.y - b.y);
                 s.e_th = fabs(wrap(a.theta - b.theta));
+                s.r_s = s.r_th = 0; /* run_model fills them */
                 if (!push(st, &s)) {
                     fprintf(stderr, "fgslam-calibrate: out of memory\n");
                     code = EXIT_INPUT;
