@@ -7,7 +7,9 @@
 # is reported but not counted (CI sets it for the configurations where a
 # seed-dependent quality test is known to fail; see .ci/run): a binary whose
 # failed cases are all in that list does not fail the run, anything else does.
-pass=0; fail=0; fragile=0; bad=""; soft=""
+# Test cases a suite skips (FGS_TEST_SKIP, read by the suites that honour it)
+# are listed.
+pass=0; fail=0; fragile=0; bad=""; soft=""; skipped=""
 out=$(mktemp)
 for t in "$@"; do
     echo "== $t"
@@ -18,6 +20,7 @@ for t in "$@"; do
     p=$(sed -n 's/^\[  PASSED  \] \([0-9]*\) test(s)\./\1/p' "$out" | tail -n 1)
     f=$(sed -n 's/^\[  FAILED  \] \([0-9]*\) test(s), listed below:/\1/p' "$out" | tail -n 1)
     pass=$((pass + ${p:-0}))
+    skipped="$skipped$(sed -n 's/^\[  SKIPPED \] \(test_[A-Za-z0-9_]*\)$/ \1/p' "$out" | sort -u | tr -d '\n')"
     if [ "$rc" -ne 0 ]; then
         # a crash prints no summary: count the binary as one failure
         if [ -z "$f" ]; then
@@ -38,6 +41,7 @@ done
 rm -f "$out"
 [ -n "$bad" ] && echo "failing:$bad"
 [ -n "$soft" ] && echo "known fragile, failed but not counted:$soft"
+[ -n "$skipped" ] && echo "skipped (FGS_TEST_SKIP):$skipped"
 if [ "$fragile" -gt 0 ]; then
     echo "tests: $pass passed, $fail failed, $fragile known-fragile failed"
 else

@@ -7,6 +7,7 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <cmocka.h>
 
 #include "carmen.h"
@@ -171,6 +172,9 @@ static void test_loop_closure_on_the_real_aces_loop(void **state)
     uint32_t first = getenv("FGS_TEST_SEED") != NULL ? (uint32_t)strtoul(getenv("FGS_TEST_SEED"), NULL, 10) : 1u;
     int i;
     (void)state;
+    if (getenv("FGS_TEST_SKIP") != NULL && strstr(getenv("FGS_TEST_SKIP"), "test_loop_closure_on_the_real_aces_loop")) {
+        skip(); /* CI under an emulator, where this costs minutes and is not counted */
+    }
     for (i = 0; i < LOOP_SEEDS; i++) {
         ga_seed = first + (uint32_t)i;
         assert_int_equal(run_n(LOOP_SCANS, false, false, &m, &deg), LOOP_SCANS);
