@@ -94,7 +94,10 @@ static void clear_all(fgs_grid *g)
     forget_seen(g);
 }
 
-static int32_t clamp_to(int32_t v, int32_t lo, int32_t hi) { return v < lo ? lo : (v > hi ? hi : v); }
+static int32_t clamp_cell(int32_t i, int32_t n)
+{
+    return i < 0 ? 0 : (i >= n ? n - 1 : i);
+}
 
 /* Only what was written can be non-zero: the seen box, the field's radius
  * around it and the coarse field's around that. A map rebuilt after a loop
@@ -107,10 +110,10 @@ void fgs_grid_clear(fgs_grid *g)
         forget_seen(g);
         return;
     }
-    x0 = clamp_to(g->seen_min_x - R, 0, g->width - 1);
-    x1 = clamp_to(g->seen_max_x + R, 0, g->width - 1);
-    y0 = clamp_to(g->seen_min_y - R, 0, g->height - 1);
-    y1 = clamp_to(g->seen_max_y + R, 0, g->height - 1);
+    x0 = clamp_cell(g->seen_min_x - R, g->width);
+    x1 = clamp_cell(g->seen_max_x + R, g->width);
+    y0 = clamp_cell(g->seen_min_y - R, g->height);
+    y1 = clamp_cell(g->seen_max_y + R, g->height);
     for (y = y0; y <= y1; y++) {
         size_t row = (size_t)y * (size_t)g->width, i;
         for (i = (row + (size_t)x0) / 2u; i <= (row + (size_t)x1) / 2u; i++) {
@@ -120,10 +123,10 @@ void fgs_grid_clear(fgs_grid *g)
             g->field[i] = 0;
         }
     }
-    x0 = clamp_to(g->seen_min_x / FGS_GRID_COARSE - R, 0, cw - 1);
-    x1 = clamp_to(g->seen_max_x / FGS_GRID_COARSE + R, 0, cw - 1);
-    y0 = clamp_to(g->seen_min_y / FGS_GRID_COARSE - R, 0, g->coarse_height - 1);
-    y1 = clamp_to(g->seen_max_y / FGS_GRID_COARSE + R, 0, g->coarse_height - 1);
+    x0 = clamp_cell(g->seen_min_x / FGS_GRID_COARSE - R, cw);
+    x1 = clamp_cell(g->seen_max_x / FGS_GRID_COARSE + R, cw);
+    y0 = clamp_cell(g->seen_min_y / FGS_GRID_COARSE - R, g->coarse_height);
+    y1 = clamp_cell(g->seen_max_y / FGS_GRID_COARSE + R, g->coarse_height);
     for (y = y0; y <= y1; y++) {
         size_t i;
         for (i = (size_t)y * (size_t)cw + (size_t)x0; i <= (size_t)y * (size_t)cw + (size_t)x1; i++) {
@@ -476,11 +479,6 @@ static void trace(fgs_grid *g, int32_t x0, int32_t y0, int32_t x1, int32_t y1, b
     if (hit) {
         hit_at(g, x1, y1, (size_t)y1 * (size_t)w + (size_t)x1, qx, qy);
     }
-}
-
-static int32_t clamp_cell(int32_t i, int32_t n)
-{
-    return i < 0 ? 0 : (i >= n ? n - 1 : i);
 }
 
 static bool geometry_bad(const fgs_scan *scan) { return fgs_scan_check(scan) != FGS_OK; }

@@ -488,7 +488,7 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     const fgs_keyframe *now = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1));
     const fgs_keyframe *old;
     int32_t ci = -1;
-    bool heading = false, ambiguous = false, confirming;
+    bool heading = false, ambiguous = false, next, confirming;
     fgs_pose corrected, correction, world;
     fgs_real match = 0;
     fgs_loop_event *ev = &info->loop;
@@ -533,7 +533,8 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     ev->correction = correction;
     ev->match = match;
     ev->heading_detector = heading;
-    confirming = L->pending && L->pending_scan + 1 == now->id && agree(c, &world, &L->pending_correction);
+    next = L->pending && L->pending_scan + 1 == now->id; /* the scan after a pending one */
+    confirming = next && agree(c, &world, &L->pending_correction);
     /* the scan confirming a pending correction may match a little less: the
      * same correction found twice is evidence of its own */
     if (match < c->min_match - (confirming ? c->confirm_slack : 0)) {
@@ -544,13 +545,13 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
         ev->verdict = FGS_LOOP_REJECT_AMBIGUOUS;
         L->stats.rejected_ambiguous++;
         L->pending = false;
-    } else if (!L->pending || L->pending_scan + 1 != now->id) {
+    } else if (!next) {
         ev->verdict = FGS_LOOP_PENDING;
         L->pending = true;
         L->pending_scan = now->id;
         L->pending_match = old->id;
         L->pending_correction = world;
-    } else if (!agree(c, &world, &L->pending_correction)) {
+    } else if (!confirming) {
         ev->verdict = FGS_LOOP_REJECT_DISAGREE;
         L->stats.rejected_disagree++;
         L->pending_scan = now->id; /* this one may be confirmed by the next */

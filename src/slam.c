@@ -58,7 +58,8 @@ fgs_result fgs_slam_init(fgs_slam *s, const fgs_slam_config *cfg, void *buf, siz
     uint8_t *p;
     fgs_pose origin;
     fgs_result rc;
-    if (s == NULL || cfg == NULL || buf == NULL || need == 0 || cfg->fitness_beams == 0 || cfg->search_beams == 0 || cfg->recover_beams == 0 ||
+    if (s == NULL || cfg == NULL || buf == NULL || need == 0 || cfg->fitness_beams == 0 || cfg->search_beams == 0 ||
+        cfg->recover_beams == 0 ||
         fgs_is_bad(cfg->resolution_m) || fgs_is_bad(cfg->max_step_m) || cfg->max_step_m <= 0) {
         return FGS_ERR_ARG;
     }
@@ -182,6 +183,46 @@ uint16_t fgs_slam_stride(const fgs_scan *scan, uint16_t beams)
         returns = (uint16_t)(returns + (scan->range_mm[i] != FGS_RANGE_NONE));
     }
     return (uint16_t)(returns <= beams ? 1 : (returns + beams - 1) / beams);
+}
+
+/* Prepares s->fitness on every stride-th beam with the motion prior at center. */
+static void prepare_at(fgs_slam *s, const fgs_scan *scan, uint16_t stride, const fgs_pose *center)
+{
+    fgs_fitness_prepare(&s->fitness, &s->grid, scan, stride);
+    fgs_fitness_set_prior(&s->fitness, center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad, s->cfg.prior_weight);
+}
+
+/* The regular search: the predictor's cloud around center, the GA's
+ * generations on search_beams, the polish on fitness_beams (the generations
+ * find the basin; sub-cell accuracy needs every beam). Leaves s->fitness
+ * prepared on fitness_beams. */
+static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, const fgs_prediction *pred,
+                         fgs_ga_result *ga, size_t *samples)
+{
+    uint16_t fine = fgs_slam_stride(scan, s->cfg.fitness_beams);
+    uint16_t coarse = fgs_slam_stride(scan, s->cfg.search_beams);
+    fgs_ga_config gc = s->cfg.ga;
+    fgs_ga_chromosome b;
+    fgs_result rc;
+    prepare_at(s, scan, coarse > fine ? coarse : fine, center);
+    rc = fgs_predictor_sample(pred, center, &s->rng, s->samples, FGS_GA_MAX_POP, samples);
+    if (rc != FGS_OK) {
+        return rc;
+    }
+    if (coarse > fine) gc.polish_steps = 0; /* polished on every beam below */
+    rc = fgs_ga_run(&gc, &s->ga, s->samples, *samples, fgs_slam_fitness_cb, &s->fitness, &s->rng, ga);
+    if (rc != FGS_OK || coarse <= fine) {
+        return rc;
+    }
+    prepare_at(s, scan, fine, center);
+    b.pose = ga->best;
+    b.fitness = fgs_fitness_eval(&s->fitness, &b.pose);
+    ga->evaluations++;
+    fgs_ga_polish(&s->cfg.ga, fgs_slam_fitness_cb, &s->fitness, &b, &ga->evaluations);
+    ga->best = b.pose;
+    ga->best_fitness = b.fitness;
+    ga->elite[0] = b;
+    return FGS_OK;
 }
 
 /* A push moved the robot where the prediction does not reach (thesis test
@@ -334,35 +375,9 @@ fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
         fgs_pose_compose(&s->pose, &motion, &center);
         if (!s->cfg.odometry_only) {
             size_t n = 0;
-            uint16_t fine = fgs_slam_stride(scan, s->cfg.fitness_beams);
-            uint16_t coarse = fgs_slam_stride(scan, s->cfg.search_beams);
-            fgs_ga_config gc = s->cfg.ga;
-            fgs_fitness_prepare(&s->fitness, &s->grid, scan, coarse > fine ? coarse : fine);
-            fgs_fitness_set_prior(&s->fitness, &center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad,
-                                  s->cfg.prior_weight);
-            rc = fgs_predictor_sample(&info.prediction, &center, &s->rng, s->samples, FGS_GA_MAX_POP, &n);
+            rc = search(s, scan, &center, &info.prediction, &ga, &n);
             if (rc != FGS_OK) {
                 return rc;
-            }
-            if (coarse > fine) gc.polish_steps = 0; /* the polish runs on every beam, below */
-            rc = fgs_ga_run(&gc, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, &ga);
-            if (rc != FGS_OK) {
-                return rc;
-            }
-            if (coarse > fine) {
-                /* the generations find the basin; sub-cell accuracy needs
-                 * every beam: re-score the best on them and polish it */
-                fgs_ga_chromosome b;
-                fgs_fitness_prepare(&s->fitness, &s->grid, scan, fine);
-                fgs_fitness_set_prior(&s->fitness, &center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad,
-                                      s->cfg.prior_weight);
-                b.pose = ga.best;
-                b.fitness = fgs_fitness_eval(&s->fitness, &b.pose);
-                ga.evaluations++;
-                fgs_ga_polish(&s->cfg.ga, fgs_slam_fitness_cb, &s->fitness, &b, &ga.evaluations);
-                ga.best = b.pose;
-                ga.best_fitness = b.fitness;
-                ga.elite[0] = b;
             }
             have_ga = true;
             info.samples = (uint16_t)n;

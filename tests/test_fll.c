@@ -1098,16 +1098,39 @@ static void coverage(const fgs_fuzzy *model, const cal_step *st, int n, double k
     *mean_rs = sum / m;
 }
 
+/* The calibration tests' files, in the suite's temp dir. */
+typedef struct cal_files {
+    char log[128], truth[128], fll[128];
+} cal_files;
+
+static void cal_files_init(cal_files *c)
+{
+    snprintf(c->log, sizeof c->log, "%s/cal.log", dir);
+    snprintf(c->truth, sizeof c->truth, "%s/cal.tum", dir);
+    snprintf(c->fll, sizeof c->fll, "%s/cal.fll", dir);
+}
+
+/* fgslam-calibrate on the files with the extra options; the fitted model
+ * into a, its coverage of the odometry steps of st. */
+static void calibrate_and_cover(const cal_files *c, const char *extra, const cal_step *st, int n, double *cs,
+                                double *ct, double *rs)
+{
+    assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.95 %s -o %s 2>/dev/null", bin_dir(), c->log, c->truth,
+                         extra, c->fll),
+                     0);
+    assert_int_equal(fgs_fll_read_file(c->fll, &a, NULL, err, sizeof err), FGS_OK);
+    coverage(&a, st, n, 1.0, cs, ct, rs);
+}
+
 static void test_calibration_covers_the_stated_share_and_no_more(void **state)
 {
     enum { N = 600 };
     static cal_step st[N];
-    char log[128], truth[128], fll[128];
+    cal_files c = {"", "", ""};
+    const char *log = c.log, *truth = c.truth, *fll = c.fll;
     double cs, ct, rs, cs0, ct0, rs0;
     (void)state;
-    snprintf(log, sizeof log, "%s/cal.log", dir);
-    snprintf(truth, sizeof truth, "%s/cal.tum", dir);
-    snprintf(fll, sizeof fll, "%s/cal.fll", dir);
+    cal_files_init(&c);
     write_calibration_data(log, truth, st, N, 0);
     assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.9 -o %s 2>/dev/null", bin_dir(), log, truth, fll), 0);
     assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
@@ -1134,31 +1157,21 @@ static void test_calibration_can_leave_pushes_out(void **state)
 {
     enum { N = 600 };
     static cal_step st[N], clean[N];
-    char log[128], truth[128], fll[128];
+    cal_files c = {"", "", ""};
     double cs, ct, rs_clean, rs_push, rs_drop;
     (void)state;
-    snprintf(log, sizeof log, "%s/cal.log", dir);
-    snprintf(truth, sizeof truth, "%s/cal.tum", dir);
-    snprintf(fll, sizeof fll, "%s/cal.fll", dir);
-    write_calibration_data(log, truth, clean, N, 0);
-    assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.95 -o %s 2>/dev/null", bin_dir(), log, truth, fll), 0);
-    assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
-    coverage(&a, clean, N, 1.0, &cs, &ct, &rs_clean);
-    write_calibration_data(log, truth, st, N, 25);
-    assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.95 -o %s 2>/dev/null", bin_dir(), log, truth, fll), 0);
-    assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
-    coverage(&a, st, N, 1.0, &cs, &ct, &rs_push);
-    assert_int_equal(run("%s/fgslam-calibrate %s %s --coverage 0.95 --drop-pushes 2 -o %s 2>/dev/null", bin_dir(), log,
-                         truth, fll),
-                     0);
-    assert_int_equal(fgs_fll_read_file(fll, &a, NULL, err, sizeof err), FGS_OK);
-    coverage(&a, st, N, 1.0, &cs, &ct, &rs_drop);
+    cal_files_init(&c);
+    write_calibration_data(c.log, c.truth, clean, N, 0);
+    calibrate_and_cover(&c, "", clean, N, &cs, &ct, &rs_clean);
+    write_calibration_data(c.log, c.truth, st, N, 25);
+    calibrate_and_cover(&c, "", st, N, &cs, &ct, &rs_push);
+    calibrate_and_cover(&c, "--drop-pushes 2", st, N, &cs, &ct, &rs_drop);
     print_message("mean r_s: %.4f m without pushes, %.4f with, %.4f with --drop-pushes 2 (covering %.3f / %.3f)\n",
                   rs_clean, rs_push, rs_drop, cs, ct);
     assert_true(rs_push > 1.15 * rs_clean); /* the pushes widen it (1.24 x here) */
     assert_true(rs_drop < 1.1 * rs_clean && rs_drop > 0.9 * rs_clean); /* left out, it is the clean fit */
     assert_true(cs >= 0.9 && ct >= 0.9);                            /* and covers the odometry error */
-    assert_int_equal(run("%s/fgslam-calibrate %s %s --drop-pushes 1 2>/dev/null", bin_dir(), log, truth), 1);
+    assert_int_equal(run("%s/fgslam-calibrate %s %s --drop-pushes 1 2>/dev/null", bin_dir(), c.log, c.truth), 1);
 }
 
 int main(void)

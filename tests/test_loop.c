@@ -9,6 +9,7 @@
 #include <cmocka.h>
 
 #include "fgslam/slam.h"
+#include "loopdiag.h"
 #include "synth.h"
 
 #define MAX_STEPS 700
@@ -57,12 +58,6 @@ static double median(const outcome *o, field f)
     return v[SEEDS / 2];
 }
 
-/* GA seeds first..first+SEEDS-1; FGS_TEST_SEED moves the window (sweeps). */
-static uint32_t first_seed(void)
-{
-    const char *e = getenv("FGS_TEST_SEED");
-    return e != NULL ? (uint32_t)strtoul(e, NULL, 10) : 1u;
-}
 
 typedef struct walker {
     double tx, ty, tt, ox, oy, ot;
@@ -101,6 +96,7 @@ static void move(walker *w, double ds, double dth)
 {
     double ods = ds * 1.04, odth = dth + 0.02 * ds;
     fgs_pose odom;
+    const fgs_loop_event *e;
     assert_true(steps < MAX_STEPS);
     w->tx += ds * cos(w->tt + dth / 2);
     w->ty += ds * sin(w->tt + dth / 2);
@@ -114,26 +110,24 @@ static void move(walker *w, double ds, double dth)
     synth_scan(&world, w->tx, w->ty, w->tt, 181, range_m, 0.03, (uint32_t)steps + 1, &scan);
     scan.stamp_us = (int64_t)(steps + 1) * 1000000;
     assert_int_equal(fgs_slam_update(&slam, &odom, &scan, NULL), FGS_OK);
-    if (fgs_slam_last_step(&slam)->loop.verdict == FGS_LOOP_ACCEPTED && accepted_n < 16) {
-        accepted_match[accepted_n++] = fgs_slam_last_step(&slam)->loop.matched_id;
+    e = loopdiag_event(&slam);
+    if (e != NULL && e->verdict == FGS_LOOP_ACCEPTED && accepted_n < 16) {
+        accepted_match[accepted_n++] = e->matched_id;
     }
-    if (getenv("FGS_TEST_VERBOSE") && fgs_slam_last_step(&slam)->loop.verdict != FGS_LOOP_NONE) {
-        const fgs_loop_event *e = &fgs_slam_last_step(&slam)->loop;
-        print_message("  scan %u ~ %u verdict %d correction %.3f %.3f %.2f deg match %.2f\n", (unsigned)e->scan_id,
-                      (unsigned)e->matched_id, (int)e->verdict, FGS_TO_DOUBLE(e->correction.x),
-                      FGS_TO_DOUBLE(e->correction.y), FGS_TO_DOUBLE(e->correction.theta) * 57.3,
-                      FGS_TO_DOUBLE(e->match));
-        if (e->matched_id < (uint32_t)steps) {
-            /* what the correction should be: the old keyframe's pose (+) the true relative motion */
-            fgs_pose o = fgs_slam_keyframe(&slam, (uint16_t)e->matched_id)->pose, now = fgs_slam_keyframe(&slam, (uint16_t)e->scan_id)->pose, rel, want, corr;
-            double dx = w->tx - truth[e->matched_id][0], dy = w->ty - truth[e->matched_id][1], c0 = cos(truth[e->matched_id][2]), s0 = sin(truth[e->matched_id][2]);
-            rel.x = FGS_FROM_DOUBLE(c0 * dx + s0 * dy);
-            rel.y = FGS_FROM_DOUBLE(-s0 * dx + c0 * dy);
-            rel.theta = FGS_FROM_DOUBLE(w->tt - truth[e->matched_id][2]);
-            fgs_pose_compose(&o, &rel, &want);
-            fgs_pose_between(&now, &want, &corr);
-            print_message("      true correction %.3f %.3f %.2f deg\n", FGS_TO_DOUBLE(corr.x), FGS_TO_DOUBLE(corr.y), FGS_TO_DOUBLE(corr.theta) * 57.3);
-        }
+    if (e != NULL && e->verdict != FGS_LOOP_ACCEPTED && e->matched_id < (uint32_t)steps && getenv("FGS_TEST_VERBOSE")) {
+        /* what the correction should have been: the old keyframe's pose (+)
+         * the true relative motion (after an acceptance the poses move) */
+        fgs_pose o = fgs_slam_keyframe(&slam, (uint16_t)e->matched_id)->pose;
+        fgs_pose now = fgs_slam_keyframe(&slam, (uint16_t)e->scan_id)->pose, rel, want, corr;
+        const double *t = truth[e->matched_id];
+        double dx = w->tx - t[0], dy = w->ty - t[1], c0 = cos(t[2]), s0 = sin(t[2]);
+        rel.x = FGS_FROM_DOUBLE(c0 * dx + s0 * dy);
+        rel.y = FGS_FROM_DOUBLE(-s0 * dx + c0 * dy);
+        rel.theta = FGS_FROM_DOUBLE(w->tt - t[2]);
+        fgs_pose_compose(&o, &rel, &want);
+        fgs_pose_between(&now, &want, &corr);
+        print_message("      true correction %.3f %.3f %.2f deg\n", FGS_TO_DOUBLE(corr.x), FGS_TO_DOUBLE(corr.y),
+                      FGS_TO_DOUBLE(corr.theta) * 57.3);
     }
     truth[steps][0] = w->tx;
     truth[steps][1] = w->ty;
@@ -264,7 +258,7 @@ static void test_square_loop_closes(void **state)
     int i;
     (void)state;
     for (i = 0; i < SEEDS; i++) {
-        run_seed = first_seed() + (uint32_t)i;
+        run_seed = loopdiag_first_seed() + (uint32_t)i;
         square_run(&o[i]);
         assert_true(o[i].accepted >= 1); /* every run finds the loop */
     }
@@ -338,7 +332,7 @@ static void test_figure_eight_closes_the_nested_loop(void **state)
     int i, inner = 0, outer = 0;
     (void)state;
     for (i = 0; i < SEEDS; i++) {
-        run_seed = first_seed() + (uint32_t)i;
+        run_seed = loopdiag_first_seed() + (uint32_t)i;
         eight_run(&o[i]);
         inner += o[i].inner;
         outer += o[i].outer;

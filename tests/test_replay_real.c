@@ -12,6 +12,7 @@
 
 #include "carmen.h"
 #include "fgslam/slam.h"
+#include "loopdiag.h"
 
 #define SCANS 150
 #define LOOP_SCANS 275 /* ACES: back at the start after ~250 scans */
@@ -99,13 +100,7 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
         o.y = FGS_FROM_DOUBLE(odom[1]);
         o.theta = FGS_FROM_DOUBLE(odom[2]);
         assert_int_equal(fgs_slam_update(&slam, &o, &rec.scan, &out), FGS_OK);
-        if (getenv("FGS_TEST_VERBOSE") && fgs_slam_last_step(&slam)->loop.verdict != FGS_LOOP_NONE) {
-            const fgs_loop_event *e = &fgs_slam_last_step(&slam)->loop;
-            print_message("  scan %u ~ %u verdict %d correction %.3f %.3f %.2f deg match %.2f\n", (unsigned)e->scan_id,
-                          (unsigned)e->matched_id, (int)e->verdict, FGS_TO_DOUBLE(e->correction.x),
-                          FGS_TO_DOUBLE(e->correction.y), FGS_TO_DOUBLE(e->correction.theta) * 57.3,
-                          FGS_TO_DOUBLE(e->match));
-        }
+        (void)loopdiag_event(&slam);
         est[n][0] = FGS_TO_DOUBLE(out.x);
         est[n][1] = FGS_TO_DOUBLE(out.y);
         est[n][2] = FGS_TO_DOUBLE(out.theta);
@@ -169,7 +164,7 @@ static double revisit_error(int n)
 static void test_loop_closure_on_the_real_aces_loop(void **state)
 {
     double m, deg, with[LOOP_SEEDS], local[LOOP_SEEDS], without[LOOP_SEEDS];
-    uint32_t first = getenv("FGS_TEST_SEED") != NULL ? (uint32_t)strtoul(getenv("FGS_TEST_SEED"), NULL, 10) : 1u;
+    uint32_t first = loopdiag_first_seed();
     int i;
     (void)state;
     if (getenv("FGS_TEST_SKIP") != NULL && strstr(getenv("FGS_TEST_SKIP"), "test_loop_closure_on_the_real_aces_loop")) {

@@ -712,10 +712,11 @@ static void free_group(group *g)
     memset(g, 0, sizeof *g);
 }
 
-/* Fits both radii of the base model to the steps into `fitted`. */
+/* Fits both radii of the base model to the steps into `fitted`; out holds
+ * the base model's outputs on these steps (run_model). */
 static int fit(const options *o, steps *st, double *out, group *gp, group *gh, evaluation *e1)
 {
-    int code = run_model(&base, o->surface, st, out, NULL);
+    int code = 0;
     free_group(gp);
     free_group(gh);
     gp->target = gh->target = o->coverage;
@@ -778,7 +779,8 @@ int main(int argc, char **argv)
                 fprintf(stderr, "fgslam-calibrate: %lu steps are too few to fit anything\n", (unsigned long)st.n);
                 code = EXIT_INPUT;
             } else if (dropped > 0) {
-                code = fit(&o, &st, out, &gp, &gh, &e1);
+                code = run_model(&base, o.surface, &st, out, NULL);
+                if (code == 0) code = fit(&o, &st, out, &gp, &gh, &e1);
             }
         }
         if (code == 0) {

@@ -22,7 +22,6 @@
 #include "fgslam/fitness.h"
 #include "fgslam/grid.h"
 
-#define MAX_SCANS 20000
 #define MARGIN_M 40.0
 #define RES_M 0.05
 #define SEARCH_DEG 15
@@ -43,15 +42,15 @@ int main(int argc, char **argv)
     const char *path = NULL;
     double degrees = 5.0, minx = 1e30, miny = 1e30, maxx = -1e30, maxy = -1e30;
     bool quiet = false;
-    entry *e = malloc(sizeof *e * MAX_SCANS);
+    entry *e = NULL;
     fgs_carmen_record *rec = malloc(sizeof *rec);
     fgs_carmen_reader *r = NULL;
     char err[256];
-    size_t n = 0, k, flagged = 0;
+    size_t n = 0, cap = 0, k, flagged = 0;
     void *mem;
     int i, w, h;
     fgs_pose origin = {0, 0, 0};
-    if (e == NULL || rec == NULL) {
+    if (rec == NULL) {
         fprintf(stderr, "fgslam-truthcheck: out of memory\n");
         return 2;
     }
@@ -88,9 +87,16 @@ int main(int argc, char **argv)
         }
         if (rec->type == FGS_CARMEN_END) break;
         if (rec->type != FGS_CARMEN_LASER) continue;
-        if (n == MAX_SCANS) {
-            fprintf(stderr, "fgslam-truthcheck: more than %d scans; the rest are not checked\n", MAX_SCANS);
-            break;
+        if (n == cap) {
+            size_t ncap = cap != 0 ? 2 * cap : 512;
+            entry *bigger = realloc(e, ncap * sizeof *e);
+            if (bigger == NULL) {
+                fprintf(stderr, "fgslam-truthcheck: out of memory after %lu scans; the rest are not checked\n",
+                        (unsigned long)n);
+                break;
+            }
+            e = bigger;
+            cap = ncap;
         }
         e[n].pose.x = FGS_FROM_DOUBLE(rec->odom.x);
         e[n].pose.y = FGS_FROM_DOUBLE(rec->odom.y);
