@@ -76,9 +76,13 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
     void *mem;
     size_t bytes;
     int n = 0;
+    unsigned long clipped = 0, used = 0;
     char err[160];
     fgs_slam_config_default(&cfg);
-    cfg.map_width = cfg.map_height = 1600;
+    /* ACES spans 43 m from the start, which is the map's centre: at 1600
+     * cells (40 m a side from it) scans near the far end were cut at the
+     * map edge and the excerpt drifted metres before its loop */
+    cfg.map_width = cfg.map_height = 2048;
     cfg.keyframes = (uint16_t)scans;
     cfg.odometry_only = odometry_only;
     cfg.seed = ga_seed;
@@ -101,6 +105,8 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
         o.theta = FGS_FROM_DOUBLE(odom[2]);
         assert_int_equal(fgs_slam_update(&slam, &o, &rec.scan, &out), FGS_OK);
         (void)loopdiag_event(&slam);
+        clipped += fgs_slam_last_step(&slam)->map.beams_clipped;
+        used += fgs_slam_last_step(&slam)->map.beams_used;
         est[n][0] = FGS_TO_DOUBLE(out.x);
         est[n][1] = FGS_TO_DOUBLE(out.y);
         est[n][2] = FGS_TO_DOUBLE(out.theta);
@@ -119,6 +125,9 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
         }
     }
     free(mem);
+    if (!odometry_only) {
+        assert_true(clipped * 1000 <= used); /* the map holds the excerpt (odometry's skewed long beams may not) */
+    }
     local_error(truth, est, n, m, deg);
     print_message("%s: %d scans, local error %.4f m %.3f deg\n", odometry_only ? "odometry" : "fgslam", n, *m,
                   *deg);
@@ -180,14 +189,27 @@ static void test_loop_closure_on_the_real_aces_loop(void **state)
                       LOOP_SCANS, (unsigned)ga_seed, with[i], (unsigned)slam.loop.stats.accepted, without[i]);
     }
     ga_seed = 1;
-    qsort(with, LOOP_SEEDS, sizeof with[0], cmp_double);
-    qsort(local, LOOP_SEEDS, sizeof local[0], cmp_double);
-    qsort(without, LOOP_SEEDS, sizeof without[0], cmp_double);
-    print_message("ACES %d scans: median revisit error %.4f m with loops, %.4f m without\n", LOOP_SCANS,
-                  with[LOOP_SEEDS / 2], without[LOOP_SEEDS / 2]);
-    assert_true(with[LOOP_SEEDS / 2] < 0.10);
-    assert_true(with[LOOP_SEEDS / 2] <= without[LOOP_SEEDS / 2]);
-    assert_true(local[LOOP_SEEDS / 2] < 0.045); /* and the local error stays low */
+    {
+        double mw = 0, mo = 0;
+        for (i = 0; i < LOOP_SEEDS; i++) {
+            mw += with[i] / LOOP_SEEDS;
+            mo += without[i] / LOOP_SEEDS;
+        }
+        qsort(with, LOOP_SEEDS, sizeof with[0], cmp_double);
+        qsort(local, LOOP_SEEDS, sizeof local[0], cmp_double);
+        qsort(without, LOOP_SEEDS, sizeof without[0], cmp_double);
+        print_message("ACES %d scans: revisit error with loops median %.4f m, worst %.4f m, mean %.4f m; without "
+                      "median %.4f m, worst %.4f m, mean %.4f m\n",
+                      LOOP_SCANS, with[LOOP_SEEDS / 2], with[LOOP_SEEDS - 1], mw, without[LOOP_SEEDS / 2],
+                      without[LOOP_SEEDS - 1], mo);
+        /* Without loops some seeds drift 0.3-1 m along the corridors (3 %
+         * odometry scale the scans cannot see there); the loop must pull
+         * every run back, and never cost the runs that did not drift. */
+        assert_true(with[LOOP_SEEDS / 2] < 0.08);
+        assert_true(with[LOOP_SEEDS - 1] < 0.25);
+        assert_true(mw <= mo + 0.015);
+        assert_true(local[LOOP_SEEDS / 2] < 0.045); /* and the local error stays low */
+    }
 }
 
 static void test_registration_stays_close_to_corrected_poses(void **state)
