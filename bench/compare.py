@@ -8,11 +8,15 @@ loses the map (ATE of metres), so run.py's "worst" line compares failure luck. T
 prints, over every run of each table (several seeds, every log and level): the number
 of failed runs (ATE > --fail-ate m), the median of each error over all runs, the mean of
 each error over the runs that did not fail, and per log and level the median over its
-seeds, summarised by the geometric mean of those medians' ratios B / A. The pooled
+seeds, summarised by the geometric mean of those medians' ratios B / A, over all runs and
+over the runs that did not fail. A group's median over all its runs is a failure count in
+disguise where about half its runs lose the map (severe: a group's ratio swung 0.34-4.7x
+between two builds that fail as often); it is printed, and the one over runs that did not
+fail is judged, failures being judged by their count. The pooled
 median mixes logs whose errors sit apart (csail's revisit rotation is ~1.8 deg by its
 truth, the others' ~0.4), so it can jump from one log's values to another's between two
 builds that agree log by log; it is printed, not judged. Exit 1 if the per-group figure
-or the mean of B exceeds A by more than --max-ratio, or B fails more often than two
+(runs not failed) or the mean of B exceeds A by more than --max-ratio, or B fails more often than two
 standard deviations of the difference of two counts allow (2 sqrt(fA + fB)).
 """
 import argparse, math, statistics, sys
@@ -40,13 +44,16 @@ def summary(runs, fail_ate):
     return len(runs), len(runs) - len(good), med, mean
 
 
-def grouped(ra, rb):
-    """Geometric mean over the log x level groups of median(B) / median(A)."""
+def grouped(ra, rb, fail_ate=None):
+    """Geometric mean over the log x level groups of median(B) / median(A);
+    with fail_ate, over each group's runs that did not fail."""
     ga, gb = {}, {}
     for r in ra:
-        ga.setdefault(r["group"], []).append(r)
+        if fail_ate is None or r["ate_m"] <= fail_ate:
+            ga.setdefault(r["group"], []).append(r)
     for r in rb:
-        gb.setdefault(r["group"], []).append(r)
+        if fail_ate is None or r["ate_m"] <= fail_ate:
+            gb.setdefault(r["group"], []).append(r)
     out = {}
     for c in COLS:
         logs = [math.log(statistics.median(x[c] for x in gb[g]) / statistics.median(x[c] for x in ga[g]))
@@ -77,7 +84,9 @@ def main():
             worse += ["%s %s %.3f" % (label, c, r) for c, r in zip(COLS, ratios) if r > a.max_ratio]
     g = grouped(ra, rb)
     print("%-28s %5s %6s  %s" % ("per log+level median B/A", "", "", "  ".join("%9.3f" % g[c] for c in COLS)))
-    worse += ["per log+level median B/A %s %.3f" % (c, g[c]) for c in COLS if g[c] > a.max_ratio]
+    g = grouped(ra, rb, a.fail_ate)
+    print("%-28s %5s %6s  %s" % ("  the same, not failed", "", "", "  ".join("%9.3f" % g[c] for c in COLS)))
+    worse += ["per log+level median B/A (not failed) %s %.3f" % (c, g[c]) for c in COLS if g[c] > a.max_ratio]
     if sb[1] - sa[1] > 2 * math.sqrt(sa[1] + sb[1]):
         worse.append("B failed %d runs, A %d" % (sb[1], sa[1]))
     for w in worse:
