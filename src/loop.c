@@ -33,6 +33,11 @@ void fgs_loop_config_default(fgs_loop_config *cfg)
     cfg->sweeps_per_step = 4;
     cfg->rebuild_per_step = 40;
     cfg->rebuild_near_m = FGS_R(15.0);
+    cfg->snap_m = FGS_R(0.2);
+    cfg->snap_max_rad = FGS_DEG(10.0);
+    cfg->snap_push_margin = FGS_R(0.0);
+    cfg->snap_min_match = FGS_R(0.5);
+    cfg->snap_gain = FGS_R(0.2);
 }
 
 void fgs_slam_keyframe_scan(const fgs_keyframe *k, fgs_scan *out)
@@ -572,10 +577,98 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     }
 }
 
+/* The regular search jumped far from the odometry's prediction onto a
+ * place keyframes at least min_gap back have mapped: the drift of the path
+ * since then was corrected in one step. Keep the jump out of the chain (the
+ * keyframe's chain edge is the odometry's motion), add the registered pose
+ * as a loop edge to the nearest old keyframe, and correct as for a verified
+ * loop. A push (motion the odometry missed, not drift) is left alone. */
+static bool snapped(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
+{
+    const fgs_loop_config *c = &s->cfg.loop;
+    fgs_slam_loop *L = &s->loop;
+    fgs_keyframe *now, *prev;
+    const fgs_keyframe *old = NULL;
+    fgs_pose jump, registered;
+    fgs_real best_d = 0, half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m), m_old;
+    uint16_t i;
+    if (c->snap_m <= 0 || s->kf_count < c->min_gap + 2) return false;
+    now = kf_by_index(s, (uint16_t)(s->kf_count - 1));
+    prev = kf_by_index(s, (uint16_t)(s->kf_count - 2));
+    if (prev->id + 1 != now->id) return false;
+    fgs_pose_between(&info->predicted, &now->pose, &jump);
+    if (fgs_hypot(jump.x, jump.y) <= c->snap_m || fgs_abs(jump.theta) > c->snap_max_rad) return false;
+    for (i = 0; i + c->min_gap + 1 < s->kf_count; i++) {
+        const fgs_keyframe *k = fgs_slam_keyframe(s, i);
+        fgs_real d = dist(&k->pose, &now->pose);
+        if (now->path_m - k->path_m < c->min_path_m) continue;
+        if (d < c->render_radius_m && (old == NULL || d < best_d)) {
+            old = k;
+            best_d = d;
+        }
+    }
+    if (old == NULL) return false;
+    /* drift, not a push: the scan still fits the recent keyframes where the
+     * odometry put it (a push moved the robot away from them) */
+    L->local.origin_x = now->pose.x - half;
+    L->local.origin_y = now->pose.y - half;
+    fgs_grid_clear(&L->local);
+    for (i = 1; i <= c->render_keyframes && i < s->kf_count; i++) {
+        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
+        fgs_slam_keyframe_scan(k, &L->scan);
+        fgs_grid_add_hits(&L->local, &k->pose, &L->scan);
+    }
+    fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.search_beams));
+    if (fgs_fitness_match(&s->fitness, &info->predicted) + c->snap_push_margin <
+        fgs_fitness_match(&s->fitness, &now->pose)) {
+        return false;
+    }
+    /* and the old keyframes' own map explains the jump, for this scan and
+     * (drift, not this step's odometry) for the keyframes before it too */
+    render_local(s, (uint16_t)(old->id - fgs_slam_keyframe(s, 0)->id), (uint16_t)(s->kf_count - c->min_gap));
+    fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.search_beams));
+    m_old = fgs_fitness_match(&s->fitness, &now->pose);
+    if (m_old < c->snap_min_match || m_old < fgs_fitness_match(&s->fitness, &info->predicted) + c->snap_gain) {
+        return false;
+    }
+    {
+        fgs_pose inv, world, zero = {0, 0, 0};
+        fgs_real with = 0, without = 0;
+        fgs_pose_between(&info->predicted, &zero, &inv);
+        fgs_pose_compose(&now->pose, &inv, &world); /* registered (+) predicted^-1 */
+        for (i = 1; i <= c->joint_keyframes && i + 1u < s->kf_count; i++) {
+            const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
+            fgs_pose moved;
+            fgs_slam_keyframe_scan(k, &L->scan);
+            fgs_fitness_prepare(&s->fitness, &L->local, &L->scan, fgs_slam_stride(&L->scan, s->cfg.search_beams));
+            fgs_pose_compose(&world, &k->pose, &moved);
+            with += fgs_fitness_match(&s->fitness, &moved);
+            without += fgs_fitness_match(&s->fitness, &k->pose);
+        }
+        if (with <= without + FGS_MUL(FGS_I(c->joint_keyframes), c->snap_gain) / 2) {
+            return false;
+        }
+    }
+    registered = now->pose;
+    /* the chain as the odometry saw it; the registered pose becomes the
+     * loop's target (accept copies the keyframes into the nodes) */
+    now->pose = info->predicted;
+    fgs_pose_between(&prev->pose, &now->pose, &now->rel_prev);
+    info->loop.verdict = FGS_LOOP_SNAPPED;
+    info->loop.scan_id = now->id;
+    info->loop.matched_id = old->id;
+    info->loop.correction = jump;
+    info->loop.match = info->match;
+    info->loop.heading_detector = false;
+    accept(s, old, now, &registered, &jump);
+    now->pose = registered;
+    return true;
+}
+
 void fgs_slam_loop_step(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
 {
     if (!s->cfg.loop.enabled || s->cfg.odometry_only) return;
-    if (s->loop.phase == FGS_LOOP_IDLE) {
+    if (s->loop.phase == FGS_LOOP_IDLE && !snapped(s, scan, info)) {
         detect(s, scan, info);
     }
     advance(s, false);

@@ -341,6 +341,7 @@ fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
     info.id = s->scans;
     if (s->scans == 0) {
         center = s->pose;
+        info.predicted = center;
     } else {
         fgs_real dt;
         fgs_pose_between(&s->last_odom, odom, &motion);
@@ -373,6 +374,7 @@ fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
             return rc;
         }
         fgs_pose_compose(&s->pose, &motion, &center);
+        info.predicted = center;
         if (!s->cfg.odometry_only) {
             size_t n = 0;
             rc = search(s, scan, &center, &info.prediction, &ga, &n);

@@ -60,6 +60,9 @@ static void local_error(double (*a)[3], double (*b)[3], int n, double *m, double
 }
 
 static uint32_t ga_seed = 1;
+static bool snaps_on = true; /* registration jumps onto old keyframes' map spread as loops (the default) */
+static unsigned snapped;     /* how many, the last run */
+static int snap_scan;        /* the first one's scan, -1 if none */
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -87,6 +90,9 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
     cfg.odometry_only = odometry_only;
     cfg.seed = ga_seed;
     cfg.loop.enabled = loops;
+    if (!snaps_on) cfg.loop.snap_m = 0;
+    snapped = 0;
+    snap_scan = -1;
     bytes = fgs_slam_bytes_needed(&cfg);
     mem = malloc(bytes);
     assert_non_null(mem);
@@ -104,7 +110,10 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
         o.y = FGS_FROM_DOUBLE(odom[1]);
         o.theta = FGS_FROM_DOUBLE(odom[2]);
         assert_int_equal(fgs_slam_update(&slam, &o, &rec.scan, &out), FGS_OK);
-        (void)loopdiag_event(&slam);
+        {
+            const fgs_loop_event *e = loopdiag_event(&slam);
+            if (e != NULL && e->verdict == FGS_LOOP_SNAPPED && snapped++ == 0) snap_scan = (int)e->scan_id;
+        }
         clipped += fgs_slam_last_step(&slam)->map.beams_clipped;
         used += fgs_slam_last_step(&slam)->map.beams_used;
         est[n][0] = FGS_TO_DOUBLE(out.x);
@@ -166,13 +175,23 @@ static double revisit_error(int n)
     return sum / pairs;
 }
 
+/* Position error of the step into scan k (relative motion, final poses). */
+static double step_error(int k)
+{
+    double ct = cos(truth[k - 1][2]), st = sin(truth[k - 1][2]), ce = cos(est[k - 1][2]), se = sin(est[k - 1][2]);
+    double tx = truth[k][0] - truth[k - 1][0], ty = truth[k][1] - truth[k - 1][1];
+    double ex = est[k][0] - est[k - 1][0], ey = est[k][1] - est[k - 1][1];
+    return hypot((ct * tx + st * ty) - (ce * ex + se * ey), (-st * tx + ct * ty) - (-se * ex + ce * ey));
+}
+
 #define LOOP_SEEDS 5
 
 /* The median over GA seeds (FGS_TEST_SEED moves the window): one run is a
  * draw of the GA, the loop accepted at one seed and missed at another. */
 static void test_loop_closure_on_the_real_aces_loop(void **state)
 {
-    double m, deg, with[LOOP_SEEDS], local[LOOP_SEEDS], without[LOOP_SEEDS];
+    double m, deg, with[LOOP_SEEDS], local[LOOP_SEEDS], without[LOOP_SEEDS], snap_with = 0, snap_without = 0;
+    unsigned snap_runs = 0;
     uint32_t first = loopdiag_first_seed();
     int i;
     (void)state;
@@ -185,8 +204,24 @@ static void test_loop_closure_on_the_real_aces_loop(void **state)
         without[i] = revisit_error(LOOP_SCANS);
         assert_int_equal(run_n(LOOP_SCANS, false, true, &local[i], &deg), LOOP_SCANS);
         with[i] = revisit_error(LOOP_SCANS);
-        print_message("ACES %d scans, seed %u: revisit error %.4f m with loops (%u loops accepted), %.4f m without\n",
-                      LOOP_SCANS, (unsigned)ga_seed, with[i], (unsigned)slam.loop.stats.accepted, without[i]);
+        print_message("ACES %d scans, seed %u: revisit error %.4f m with loops (%u loops accepted, %u snaps), %.4f m "
+                      "without\n",
+                      LOOP_SCANS, (unsigned)ga_seed, with[i], (unsigned)slam.loop.stats.accepted, snapped, without[i]);
+        if (snapped > 0) {
+            /* the same run with the jump left in the chain: a kink there */
+            int k = snap_scan;
+            double spread = step_error(k), kink;
+            snaps_on = false;
+            assert_int_equal(run_n(LOOP_SCANS, false, true, &m, &deg), LOOP_SCANS);
+            snaps_on = true;
+            kink = step_error(k);
+            print_message("ACES seed %u: the registration jumped onto the old map at scan %d: step error there %.3f m "
+                          "spread along the loop, %.3f m left in the chain\n",
+                          (unsigned)ga_seed, k, spread, kink);
+            snap_runs++;
+            snap_with += spread;
+            snap_without += kink;
+        }
     }
     ga_seed = 1;
     {
@@ -209,6 +244,10 @@ static void test_loop_closure_on_the_real_aces_loop(void **state)
         assert_true(with[LOOP_SEEDS - 1] < 0.25);
         assert_true(mw <= mo + 0.015);
         assert_true(local[LOOP_SEEDS / 2] < 0.045); /* and the local error stays low */
+    }
+    if (snap_runs > 0) {
+        /* a jump spread along the loop leaves no kink at its scan */
+        assert_true(snap_with < 0.5 * snap_without);
     }
 }
 

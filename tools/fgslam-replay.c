@@ -522,7 +522,7 @@ int main(int argc, char **argv)
                     (long)s->best_fitness, FGS_TO_DOUBLE(s->match), 1e6 * (t2 - t1),
                     s->recovered ? 2 : (s->recovery_tried ? 1 : 0), s->map_skipped ? 1 : 0);
             if (s->loop.verdict != FGS_LOOP_NONE) {
-                static const char *const verdict[] = {"none", "pending", "accepted", "weak", "ambiguous", "disagree"};
+                static const char *const verdict[] = {"none", "pending", "accepted", "weak", "ambiguous", "disagree", "snapped"};
                 fprintf(loops.f, "%lu,%lu,%s,%s,%.4f,%.4f,%.3f,%.4f\n", (unsigned long)s->loop.scan_id,
                         (unsigned long)s->loop.matched_id, verdict[s->loop.verdict],
                         s->loop.heading_detector ? "heading" : "geometric", FGS_TO_DOUBLE(s->loop.correction.x),

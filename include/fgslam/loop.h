@@ -75,6 +75,15 @@ typedef struct fgs_loop_config {
     uint16_t sweeps_per_step;
     uint16_t rebuild_per_step;  /* keyframes re-added to the map per scan ... */
     fgs_real rebuild_near_m;    /* ... those within this of the robot first */
+    /* A registration that lands this far from the odometry's prediction,
+     * near keyframes at least min_gap back, has closed a loop itself (the
+     * scan found the old map): the jump is spread along the loop like a
+     * verified correction instead of staying one kink. 0 = off. */
+    fgs_real snap_m;
+    fgs_real snap_max_rad;      /* a jump that also turns more is a turn re-registered, not drift */
+    fgs_real snap_push_margin;  /* a push: the scan fits the recent keyframes this much better where it jumped */
+    fgs_real snap_min_match;    /* the old keyframes' map must fit the jumped pose this well ... */
+    fgs_real snap_gain;         /* ... and this much better than the odometry's */
 } fgs_loop_config;
 
 typedef enum fgs_loop_verdict {
@@ -83,7 +92,8 @@ typedef enum fgs_loop_verdict {
     FGS_LOOP_ACCEPTED = 2,
     FGS_LOOP_REJECT_WEAK = 3,   /* match below min_match */
     FGS_LOOP_REJECT_AMBIGUOUS = 4,
-    FGS_LOOP_REJECT_DISAGREE = 5 /* second scan's correction differs */
+    FGS_LOOP_REJECT_DISAGREE = 5, /* second scan's correction differs */
+    FGS_LOOP_SNAPPED = 6        /* the registration jumped onto the old map: spread as a loop */
 } fgs_loop_verdict;
 
 typedef struct fgs_loop_event {

@@ -88,6 +88,7 @@ typedef struct fgs_keyframe {
 typedef struct fgs_slam_step_info {
     uint32_t id;                /* scan index */
     fgs_pose pose;              /* registered pose */
+    fgs_pose predicted;         /* odometry's prediction, where the search started */
     fgs_prediction prediction;
     uint16_t samples;           /* initial population size */
     uint16_t generations;
