@@ -427,20 +427,22 @@ static void accept(fgs_slam *s, const fgs_keyframe *old, const fgs_keyframe *now
     }
 }
 
-/* Joint check of a world-frame correction D on the last keyframes: their
+/* Joint check of a world-frame correction D on the last keyframes (from the
+ * first-th newest on, each on `beams` beams at most): their
  * mean match against the old keyframes' local map at D (+) pose, and at the
  * pose as it is. A true loop makes all of them fit better; a corridor or a
  * repeated room that fooled one scan rarely fools the others the same way. */
-static void joint_match(fgs_slam *s, const fgs_pose *world, fgs_real *with, fgs_real *without)
+static void joint_match(fgs_slam *s, const fgs_pose *world, uint16_t first, uint16_t beams, fgs_real *with,
+                        fgs_real *without)
 {
     fgs_slam_loop *L = &s->loop;
     uint16_t n = 0, i;
     fgs_real a = 0, b = 0;
-    for (i = 0; i < s->cfg.loop.joint_keyframes && i < s->kf_count; i++) {
+    for (i = first; i < first + s->cfg.loop.joint_keyframes && i < s->kf_count; i++) {
         const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
         fgs_pose moved;
         fgs_slam_keyframe_scan(k, &L->scan);
-        fgs_fitness_prepare(&s->fitness, &L->local, &L->scan, fgs_slam_stride(&L->scan, s->cfg.fitness_beams));
+        fgs_fitness_prepare(&s->fitness, &L->local, &L->scan, fgs_slam_stride(&L->scan, beams));
         fgs_pose_compose(world, &k->pose, &moved);
         a += fgs_fitness_match(&s->fitness, &moved);
         b += fgs_fitness_match(&s->fitness, &k->pose);
@@ -563,7 +565,7 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
         L->pending_correction = world;
     } else {
         fgs_real with, without;
-        joint_match(s, &world, &with, &without);
+        joint_match(s, &world, 0, s->cfg.fitness_beams, &with, &without);
         L->pending = false;
         if (with < c->min_match || with < without + c->joint_gain) {
             ev->verdict = FGS_LOOP_REJECT_WEAK;
@@ -632,20 +634,14 @@ static bool snapped(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
         return false;
     }
     {
+        /* the keyframes before this one, moved by the jump (a world-frame
+         * transform), must fit the old map 0.1 better on average */
         fgs_pose inv, world, zero = {0, 0, 0};
-        fgs_real with = 0, without = 0;
+        fgs_real with, without;
         fgs_pose_between(&info->predicted, &zero, &inv);
         fgs_pose_compose(&now->pose, &inv, &world); /* registered (+) predicted^-1 */
-        for (i = 1; i <= c->joint_keyframes && i + 1u < s->kf_count; i++) {
-            const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
-            fgs_pose moved;
-            fgs_slam_keyframe_scan(k, &L->scan);
-            fgs_fitness_prepare(&s->fitness, &L->local, &L->scan, fgs_slam_stride(&L->scan, s->cfg.search_beams));
-            fgs_pose_compose(&world, &k->pose, &moved);
-            with += fgs_fitness_match(&s->fitness, &moved);
-            without += fgs_fitness_match(&s->fitness, &k->pose);
-        }
-        if (with <= without + FGS_MUL(FGS_I(c->joint_keyframes), c->snap_gain) / 2) {
+        joint_match(s, &world, 1, s->cfg.search_beams, &with, &without);
+        if (with <= without + c->snap_gain / 2) {
             return false;
         }
     }
