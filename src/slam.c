@@ -27,6 +27,11 @@ void fgs_slam_config_default(fgs_slam_config *cfg)
     cfg->recover_r_s_m = FGS_R(1.2);
     cfg->recover_r_theta_rad = FGS_PI;
     cfg->recover_beams = 60;
+    cfg->shift_match = FGS_R(0.9);
+    cfg->shift_gain = FGS_R(0.08);
+    cfg->shift_turn_rad = FGS_DEG(45.0);
+    cfg->recover_near_slack = FGS_R(0.05);
+    cfg->shift_recent = 8;
     fgs_predictor_config_default(&cfg->predictor);
     fgs_ga_config_default(&cfg->ga);
     fgs_loop_config_default(&cfg->loop);
@@ -225,21 +230,87 @@ static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *cent
     return FGS_OK;
 }
 
+/* Does `to` fit the last scans' end points at least as well as `from`? A
+ * push moves the robot off the map the scans before it drew, so the right
+ * pose fits them better; an old part of the map that drifted away from the
+ * recent scans also pulls the scan off the pose they agree with, and that
+ * is the loop closure's to correct, not the registration's. The loop's
+ * local map is the scratch (it is re-rendered before each loop use). */
+static bool fits_recent(fgs_slam *s, const fgs_scan *scan, const fgs_pose *from, const fgs_pose *to)
+{
+    fgs_slam_loop *L = &s->loop;
+    fgs_real half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m);
+    uint16_t i;
+    L->local.origin_x = from->x - half;
+    L->local.origin_y = from->y - half;
+    fgs_grid_clear(&L->local);
+    for (i = 0; i < s->cfg.shift_recent && i < s->kf_count; i++) {
+        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
+        fgs_slam_keyframe_scan(k, &L->scan);
+        fgs_grid_add_hits(&L->local, &k->pose, &L->scan);
+    }
+    fgs_fitness_prepare(&s->coarse, &L->local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
+    return fgs_fitness_match(&s->coarse, to) >= fgs_fitness_match(&s->coarse, from);
+}
+
+/* The GA from the sweep's basins, a few chromosomes around each (only
+ * those within 90 deg of the last registered heading when near_only). */
+static bool refine_basins(fgs_slam *s, const fgs_pose *basins, size_t nb, const fgs_fitness_sweep_config *sw,
+                          bool near_only, fgs_ga_result *out)
+{
+    size_t i, k, n = 0, use = 0, per;
+    for (i = 0; i < nb; i++) {
+        use += !near_only || fgs_abs(fgs_angle_wrap(basins[i].theta - s->pose.theta)) <= FGS_PI / 2;
+    }
+    if (use == 0) {
+        return false;
+    }
+    per = FGS_GA_MAX_POP / FGS_RECOVER_BASINS;
+    if (near_only) {
+        /* fewer basins: more chromosomes each, up to four times as many */
+        per = FGS_GA_MAX_POP / use;
+        if (per > 4 * (FGS_GA_MAX_POP / FGS_RECOVER_BASINS)) per = 4 * (FGS_GA_MAX_POP / FGS_RECOVER_BASINS);
+    }
+    for (i = 0; i < nb; i++) {
+        if (near_only && fgs_abs(fgs_angle_wrap(basins[i].theta - s->pose.theta)) > FGS_PI / 2) continue;
+        for (k = 0; k < per && n < FGS_GA_MAX_POP; k++) {
+            fgs_pose p = basins[i];
+            if (k > 0) {
+                fgs_slam_jitter(s, &basins[i], sw->step_m / 2, sw->angle_step_rad / 2, &p);
+            }
+            s->samples[n++] = p;
+        }
+    }
+    return fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, out) == FGS_OK;
+}
+
+/* How far `p` turns from the last registered heading, 0..1 (1: 180 deg).
+ * A push turns the robot 40 deg at most, but the odometry's heading
+ * anywhere (its direction of travel changes), so a candidate's turn is
+ * judged from the registered heading, not the odometry's. */
+static fgs_real turn_from_last(const fgs_slam *s, const fgs_pose *p)
+{
+    return FGS_DIV(fgs_abs(fgs_angle_wrap(p->theta - s->pose.theta)), FGS_PI);
+}
+
 /* A push moved the robot where the prediction does not reach (thesis test
  * 1): sweep the coarse field all round the odometry pose, then let the GA,
  * seeded with the best distinct basins (one island each, by position),
  * refine them on the full fitness. Returns true and updates *ga / *match
- * when that pose matches the scan clearly better. */
+ * when that pose matches the scan clearly better. shift: the second
+ * opinion on a mediocre match (cfg.shift_match) rather than a recovery
+ * from a contradicted one. */
 static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, fgs_ga_result *ga,
-                    fgs_real *match)
+                    fgs_real *match, bool shift)
 {
     fgs_fitness_sweep_config sw;
     fgs_ga_result fine;
     fgs_real contradicted = fgs_fitness_contradiction(&s->fitness, &ga->best);
     fgs_pose basins[FGS_RECOVER_BASINS];
     int32_t basin_fit[FGS_RECOVER_BASINS];
-    size_t nb = 0, n = 0, i, k;
-    fgs_real m;
+    size_t nb = 0;
+    fgs_real m, c, known, mk, turn;
+    bool ok;
     fgs_fitness_prepare_coarse(&s->coarse, &s->grid, scan, fgs_slam_stride(scan, s->cfg.recover_beams));
     sw.radius_m = s->cfg.recover_r_s_m;
     sw.step_m = FGS_MUL(s->grid.resolution_m, FGS_I(FGS_GRID_COARSE));
@@ -249,30 +320,68 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
         nb == 0) {
         return false;
     }
-    /* each basin seeds a few chromosomes around it */
-    for (i = 0; i < nb; i++) {
-        for (k = 0; k < FGS_GA_MAX_POP / FGS_RECOVER_BASINS && n < FGS_GA_MAX_POP; k++) {
-            fgs_pose p = basins[i];
-            if (k > 0) {
-                fgs_slam_jitter(s, &basins[i], sw.step_m / 2, sw.angle_step_rad / 2, &p);
-            }
-            s->samples[n++] = p;
-        }
-    }
     /* no odometry prior: the odometry is what is wrong here */
     fgs_fitness_set_prior(&s->fitness, center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad, 0);
-    if (fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, &fine) != FGS_OK) {
+    if (!refine_basins(s, basins, nb, &sw, false, &fine)) {
         return false;
     }
     m = fgs_fitness_match(&s->fitness, &fine.best);
-    {
-        /* the further from the odometry's heading, the more evidence it
-         * takes: a corridor seen the wrong way round matches well too */
-        fgs_real turn = FGS_DIV(fgs_abs(fgs_angle_wrap(fine.best.theta - center->theta)), FGS_PI);
-        if (m < *match + FGS_R(0.2) + FGS_MUL(turn, FGS_R(0.3)) || m < FGS_R(0.6) + FGS_MUL(turn, FGS_R(0.35)) ||
-            fgs_fitness_contradiction(&s->fitness, &fine.best) > FGS_DIV(contradicted, FGS_I(2))) {
-            return false;
+    if (turn_from_last(s, &fine.best) > FGS_ONE / 2) {
+        /* turned round from the last registered heading, which a push
+         * cannot do: most likely a corridor seen the wrong way round, and
+         * the all-round sweep's best basins may all be turned round. Sweep
+         * again, headings within 90 deg of the last one only; if the GA
+         * finds a pose there that matches about as well, that one. */
+        fgs_fitness_sweep_config nsw = sw;
+        fgs_pose at = *center;
+        fgs_ga_result near;
+        size_t nn = 0;
+        at.theta = s->pose.theta;
+        nsw.half_angle_rad = FGS_PI / 2;
+        if (fgs_fitness_sweep(&s->coarse, &at, &nsw, basins, basin_fit, FGS_RECOVER_BASINS, &nn) == FGS_OK &&
+            nn > 0 && refine_basins(s, basins, nn, &sw, true, &near)) {
+            fgs_real mn = fgs_fitness_match(&s->fitness, &near.best);
+            if (mn + s->cfg.recover_near_slack >= m) {
+                near.evaluations += fine.evaluations;
+                near.generations = (uint16_t)(near.generations + fine.generations);
+                fine = near;
+                m = mn;
+            }
         }
+    }
+    c = fgs_fitness_contradiction(&s->fitness, &fine.best);
+    mk = fgs_fitness_known_match(&s->fitness, &fine.best, &known);
+    turn = turn_from_last(s, &fine.best);
+    if (shift && fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta)) < s->cfg.shift_turn_rad) {
+        /* near the registered heading: a clear gain, no new contradiction */
+        ok = m >= *match + s->cfg.shift_gain && c <= contradicted;
+    } else {
+        /* the further it turns, the more evidence it takes: a corridor seen
+         * the wrong way round matches well too. The match it must reach is
+         * judged on the end points in known map (at least half of them):
+         * a pose looking into unexplored space is not held against it. */
+        fgs_real judged = known >= FGS_ONE / 2 ? mk : 0;
+        fgs_real c_max = FGS_DIV(contradicted, FGS_I(2));
+        if (c_max < FGS_R(0.02)) {
+            c_max = FGS_R(0.02);
+        }
+        ok = m >= *match + FGS_R(0.2) + FGS_MUL(turn, FGS_R(0.3)) &&
+             judged >= FGS_R(0.6) + FGS_MUL(turn, FGS_R(0.35)) && c <= c_max;
+        if (!ok) {
+            /* the pose held contradicts the map; the one found contradicts
+             * (almost) nothing and explains what the map knows: then a turn
+             * up to 108 deg from the last heading is fine */
+            ok = contradicted >= s->cfg.recover_contradiction && c <= FGS_R(0.03) && known >= FGS_ONE / 2 &&
+                 mk >= FGS_R(0.9) && m >= *match + FGS_R(0.2) && turn <= FGS_R(0.6);
+        }
+    }
+    /* a push turns the robot 40 deg at most, a step some 80 more */
+    ok = ok && turn <= FGS_R(0.75);
+    if (ok && s->cfg.shift_recent > 0) {
+        ok = fits_recent(s, scan, &ga->best, &fine.best);
+    }
+    if (!ok) {
+        return false;
     }
     fine.evaluations += ga->evaluations;
     fine.generations = (uint16_t)(fine.generations + ga->generations);
@@ -390,7 +499,17 @@ fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
                 fgs_fitness_contradiction(&s->fitness, &ga.best) >= s->cfg.recover_contradiction) {
                 info.recovery_tried = true;
                 s->last.prediction = info.prediction; /* recover() reads the radii */
-                info.recovered = recover(s, scan, &center, &ga, &info.match);
+                info.recovered = recover(s, scan, &center, &ga, &info.match, false);
+            } else if (info.match < s->cfg.shift_match && s->scans > 1) {
+                /* a second opinion that is not taken leaves the run as it
+                 * was: the random stream goes back to where it stood */
+                fgs_rng saved = s->rng;
+                s->last.prediction = info.prediction;
+                info.recovered = recover(s, scan, &center, &ga, &info.match, true);
+                info.recovery_tried = info.recovered;
+                if (!info.recovered) {
+                    s->rng = saved;
+                }
             }
             center = ga.best;
             info.generations = ga.generations;

@@ -82,6 +82,11 @@ FGS_API int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose);
 /* Share (0..1) of prepared end points that land within the field's reach of
  * an occupied cell: how well the scan overlaps the map. */
 FGS_API fgs_real fgs_fitness_match(const fgs_fitness *f, const fgs_pose *pose);
+/* The match share among the end points that land in known map (seen cells
+ * or structure): a pose looking half into unexplored space is judged on
+ * the half the map can speak for. *known_share: that half's share of all
+ * end points. */
+FGS_API fgs_real fgs_fitness_known_match(const fgs_fitness *f, const fgs_pose *pose, fgs_real *known_share);
 /* Share (0..1) of prepared end points that land on cells the map knows to
  * be free, away from any structure: what a wrong pose shows, where a pose in
  * new territory shows end points in unknown space instead. */

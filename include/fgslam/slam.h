@@ -60,6 +60,23 @@ typedef struct fgs_slam_config {
     uint16_t recover_beams;     /* beams of the coarse fitness */
     fgs_real turn_check_match;  /* below it, headings +-45 deg around the best pose are tried */
     fgs_real write_min_match;   /* below it (and contradicting free space) a scan is not written to the map */
+    /* Second opinion (a push the odometry prior held back): below
+     * shift_match, where the recovery is not tried, its all-round sweep runs
+     * anyway. A pose turned less than shift_turn from the registered one is
+     * taken when it matches shift_gain better with no more contradiction; one
+     * turned further by the recovery's own rule. 0 disables it. A pose
+     * either takes must also fit the last shift_recent scans at least as
+     * well as the registered pose (0: no such check): an old part of the map
+     * that drifted from the recent scans is the loop closure's to correct. */
+    fgs_real shift_match;
+    fgs_real shift_gain;
+    fgs_real shift_turn_rad;
+    uint16_t shift_recent;
+    /* When the recovery's pose turns over 90 deg from the last registered
+     * heading (a corridor the wrong way round, mostly: a push turns the robot
+     * 40 deg at most), the best pose within 90 deg is taken instead if it
+     * matches at most this much less. */
+    fgs_real recover_near_slack;
     fgs_predictor_config predictor;
     fgs_ga_config ga;
     fgs_loop_config loop;
