@@ -27,7 +27,7 @@ void fgs_slam_config_default(fgs_slam_config *cfg)
     cfg->recover_r_s_m = FGS_R(1.2);
     cfg->recover_r_theta_rad = FGS_PI;
     cfg->recover_beams = 60;
-    cfg->shift_match = FGS_R(0.9);
+    cfg->shift_match = FGS_R(0.8);
     cfg->shift_gain = FGS_R(0.08);
     cfg->shift_turn_rad = FGS_DEG(45.0);
     cfg->recover_near_slack = FGS_R(0.05);
