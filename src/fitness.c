@@ -203,34 +203,13 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
     return score;
 }
 
-fgs_real fgs_fitness_match(const fgs_fitness *f, const fgs_pose *pose)
-{
-    fgs_real c, s, tx, ty;
-    uint16_t i, hits = 0;
-    if (f->count == 0) {
-        return 0;
-    }
-    frame(f, pose, &c, &s, &tx, &ty);
-    for (i = 0; i < f->count; i++) {
-        fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
-        fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
-        size_t idx = 0;
-        if (field_at(f, wx, wy, &idx) >= MATCH_FIELD * SCALE) {
-            hits++;
-        }
-    }
-    return FGS_DIV(FGS_I(hits), FGS_I(f->count));
-}
-
-fgs_real fgs_fitness_known_match(const fgs_fitness *f, const fgs_pose *pose, fgs_real *known_share)
+/* End points on structure; with known != NULL also those in known map
+ * (on structure or in a seen cell). */
+static uint16_t count_hits(const fgs_fitness *f, const fgs_pose *pose, uint16_t *known)
 {
     const fgs_grid *g = f->grid;
     fgs_real c, s, tx, ty;
-    uint16_t i, hits = 0, known = 0;
-    *known_share = 0;
-    if (f->count == 0 || f->coarse) {
-        return 0;
-    }
+    uint16_t i, hits = 0, seen = 0;
     frame(f, pose, &c, &s, &tx, &ty);
     for (i = 0; i < f->count; i++) {
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
@@ -239,16 +218,36 @@ fgs_real fgs_fitness_known_match(const fgs_fitness *f, const fgs_pose *pose, fgs
         int32_t v = field_at(f, wx, wy, &idx);
         if (v >= MATCH_FIELD * SCALE) {
             hits++;
-            known++;
-        } else if (v >= 0) {
+            seen++;
+        } else if (v >= 0 && known != NULL) {
             /* the cell the end point falls in (idx is the interpolation's corner) */
             int32_t ix = TRUNC(wx + FGS_ONE / 2), iy = TRUNC(wy + FGS_ONE / 2);
             size_t k;
             if (ix >= g->width || iy >= g->height) continue;
             k = (size_t)iy * (size_t)g->width + (size_t)ix;
-            known = (uint16_t)(known + (((g->cells[k >> 1] >> ((k & 1u) * 4u)) & 0x0Fu) != 0));
+            seen = (uint16_t)(seen + (((g->cells[k >> 1] >> ((k & 1u) * 4u)) & 0x0Fu) != 0));
         }
     }
+    if (known != NULL) *known = seen;
+    return hits;
+}
+
+fgs_real fgs_fitness_match(const fgs_fitness *f, const fgs_pose *pose)
+{
+    if (f->count == 0) {
+        return 0;
+    }
+    return FGS_DIV(FGS_I(count_hits(f, pose, NULL)), FGS_I(f->count));
+}
+
+fgs_real fgs_fitness_known_match(const fgs_fitness *f, const fgs_pose *pose, fgs_real *known_share)
+{
+    uint16_t hits, known = 0;
+    *known_share = 0;
+    if (f->count == 0 || f->coarse) {
+        return 0;
+    }
+    hits = count_hits(f, pose, &known);
     *known_share = FGS_DIV(FGS_I(known), FGS_I(f->count));
     return known == 0 ? 0 : FGS_DIV(FGS_I(hits), FGS_I(known));
 }

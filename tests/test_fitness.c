@@ -161,6 +161,35 @@ static void test_prior_breaks_ties_towards_odometry(void **state)
     assert_int_equal(fgs_fitness_eval(&fit, &b), 0);
 }
 
+/* A scan half into space the map has never seen: the plain match counts
+ * those end points against it, the known-map match leaves them out. */
+static void test_known_match_judges_the_known_half(void **state)
+{
+    fgs_pose origin = {FGS_R(-10), FGS_R(-10), 0}, east = {0, 0, 0}, north = {0, 0, FGS_R(1.5707963)};
+    fgs_grid half;
+    size_t n = fgs_grid_bytes_needed(N, N);
+    uint8_t *buf = malloc(n);
+    fgs_real share = 0, m, mk;
+    (void)state;
+    assert_non_null(buf);
+    assert_int_equal(fgs_grid_init(&half, buf, n, N, N, FGS_R(0.05), &origin), FGS_OK);
+    synth_scan(&world, 0, 0, 0, 181, 30, 0, 1, &scan); /* the east half of the room only */
+    assert_int_equal(fgs_grid_add_scan(&half, &east, &scan, NULL), FGS_OK);
+    synth_scan(&world, 0, 0, 1.5707963, 181, 30, 0, 2, &scan); /* facing north: half east, half west */
+    assert_int_equal(fgs_fitness_prepare(&fit, &half, &scan, 1), FGS_OK);
+    m = fgs_fitness_match(&fit, &north);
+    mk = fgs_fitness_known_match(&fit, &north, &share);
+    print_message("match %.3f, known-map match %.3f on a known share of %.3f\n", FGS_TO_DOUBLE(m), FGS_TO_DOUBLE(mk),
+                  FGS_TO_DOUBLE(share));
+    assert_true(share > FGS_R(0.4) && share < FGS_R(0.65));
+    assert_true(m < FGS_R(0.65));
+    assert_true(mk > FGS_R(0.9));
+    /* a coarse fitness has no cells to judge by */
+    assert_int_equal(fgs_fitness_prepare_coarse(&fit, &half, &scan, 1), FGS_OK);
+    assert_true(fgs_fitness_known_match(&fit, &north, &share) == 0 && share == 0);
+    free(buf);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -170,6 +199,7 @@ int main(void)
         cmocka_unit_test(test_end_points_in_known_free_space_are_penalised),
         cmocka_unit_test(test_seeing_through_a_wall_is_penalised),
         cmocka_unit_test(test_prior_breaks_ties_towards_odometry),
+        cmocka_unit_test(test_known_match_judges_the_known_half),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

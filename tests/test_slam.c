@@ -123,6 +123,66 @@ static void test_registration_beats_drifting_odometry(void **state)
     assert_int_equal(fgs_slam_keyframe_count(&slam), 1 + 2 * (15 + 3) + 2 * (8 + 3));
 }
 
+/* Thesis test 1: the robot is pushed (0.5 m aside, turned 30 deg) and the
+ * encoders see none of it; in the second case the odometry also reports a
+ * turn of 150 deg it never made (a push reverses the direction of travel
+ * the odometry integrates). The registration must find the robot again. */
+static void push_run(double odo_turn, double *worst_m, double *worst_deg, bool *recovered)
+{
+    walk w = {-2.0, -1.0, 0.0, 5.0, 7.0, 1.0};
+    int i;
+    int64_t t = 1000000;
+    *worst_m = *worst_deg = 0;
+    *recovered = false;
+    synth_clear(&world);
+    synth_room(&world, 8.0, 6.0);
+    synth_box(&world, 1.0, 1.2, 1.6, 1.6); /* the room is symmetric without it */
+    synth_box(&world, -3.2, -2.0, -2.9, -1.5);
+    start(128);
+    assert_int_equal(feed(&w, 181, t), FGS_OK);
+    for (i = 0; i < 16; i++) {
+        const fgs_slam_step_info *si;
+        double ex, ey;
+        step(&w, 0.2, 0.0);
+        if (i == 8) {
+            w.tx += 0.5 * cos(w.tt + 1.5708);
+            w.ty += 0.5 * sin(w.tt + 1.5708);
+            w.tt += 0.5236;
+            w.ot += odo_turn;
+        }
+        t += 1000000;
+        assert_int_equal(feed(&w, 181, t), FGS_OK);
+        si = fgs_slam_last_step(&slam);
+        if (i >= 8) {
+            ex = w.tx + 2.0 - FGS_TO_DOUBLE(si->pose.x);
+            ey = w.ty + 1.0 - FGS_TO_DOUBLE(si->pose.y);
+            if (hypot(ex, ey) > *worst_m) *worst_m = hypot(ex, ey);
+            if (wrap_deg(w.tt - FGS_TO_DOUBLE(si->pose.theta)) > *worst_deg) {
+                *worst_deg = wrap_deg(w.tt - FGS_TO_DOUBLE(si->pose.theta));
+            }
+            if (i == 8) *recovered = si->recovered;
+        }
+    }
+}
+
+static void test_a_push_the_encoders_missed_is_recovered(void **state)
+{
+    double m, deg;
+    bool rec;
+    (void)state;
+    push_run(0.0, &m, &deg, &rec);
+    print_message("push: worst error from the push on %.3f m %.2f deg, recovery %s\n", m, deg, rec ? "taken" : "not taken");
+    assert_true(rec);
+    assert_true(m < 0.1);
+    assert_true(deg < 2.0);
+    push_run(2.618, &m, &deg, &rec);
+    print_message("push with a 150 deg odometry turn: worst %.3f m %.2f deg, recovery %s\n", m, deg,
+                  rec ? "taken" : "not taken");
+    assert_true(rec);
+    assert_true(m < 0.1);
+    assert_true(deg < 2.0);
+}
+
 static void test_scan_geometry_comes_from_the_scan(void **state)
 {
     static const int counts[] = {180, 181, 361, 682};
@@ -231,6 +291,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_teardown(test_registration_beats_drifting_odometry, teardown),
+        cmocka_unit_test_teardown(test_a_push_the_encoders_missed_is_recovered, teardown),
         cmocka_unit_test_teardown(test_scan_geometry_comes_from_the_scan, teardown),
         cmocka_unit_test_teardown(test_absurd_odometry_is_rejected_and_map_kept, teardown),
         cmocka_unit_test_teardown(test_keyframe_ring_keeps_the_newest, teardown),
