@@ -131,6 +131,27 @@ static int32_t heading_candidate(fgs_slam *s, const fgs_keyframe *now)
     return -1;
 }
 
+/* Empties the loop's local map and centres it at c. */
+static void local_at(fgs_slam *s, const fgs_pose *c)
+{
+    fgs_real half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m);
+    s->loop.local.origin_x = c->x - half;
+    s->loop.local.origin_y = c->y - half;
+    fgs_grid_clear(&s->loop.local);
+}
+
+void fgs_slam_render_recent(fgs_slam *s, const fgs_pose *center, uint16_t skip, uint16_t count)
+{
+    fgs_slam_loop *L = &s->loop;
+    uint16_t i;
+    local_at(s, center);
+    for (i = skip; i < skip + count && i < s->kf_count; i++) {
+        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
+        fgs_slam_keyframe_scan(k, &L->scan);
+        fgs_grid_add_hits(&L->local, &k->pose, &L->scan);
+    }
+}
+
 /* Local map of the old keyframes around index ci (never the recent ones). */
 static void render_local(fgs_slam *s, uint16_t ci, uint16_t limit)
 {
@@ -138,10 +159,7 @@ static void render_local(fgs_slam *s, uint16_t ci, uint16_t limit)
     const fgs_loop_config *c = &s->cfg.loop;
     const fgs_keyframe *j = fgs_slam_keyframe(s, ci);
     int32_t lo = (int32_t)ci - c->render_keyframes, hi = (int32_t)ci + c->render_keyframes, i;
-    fgs_real half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m);
-    L->local.origin_x = j->pose.x - half;
-    L->local.origin_y = j->pose.y - half;
-    fgs_grid_clear(&L->local);
+    local_at(s, &j->pose);
     if (lo < 0) lo = 0;
     if (hi >= (int32_t)limit) hi = (int32_t)limit - 1;
     for (i = lo; i <= hi; i++) {
@@ -310,11 +328,8 @@ static void backward_one(fgs_slam *s, uint16_t c)
     fgs_ga_result res;
     size_t m = 0, e;
     int32_t i;
-    fgs_real half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m);
     if (k == NULL || k->elite_count == 0) return;
-    L->local.origin_x = n->pose[c].x - half;
-    L->local.origin_y = n->pose[c].y - half;
-    fgs_grid_clear(&L->local);
+    local_at(s, &n->pose[c]);
     for (i = (int32_t)c - 4; i <= (int32_t)c + 4; i++) {
         fgs_keyframe *o;
         if (i < 0 || i >= (int32_t)n->count || i == (int32_t)c) continue;
@@ -466,12 +481,10 @@ static fgs_real self_constraint(fgs_slam *s, const fgs_scan *scan, const fgs_pos
 {
     fgs_slam_loop *L = &s->loop;
     static const int8_t dir[8][2] = {{2, 0}, {1, 1}, {0, 2}, {-1, 1}, {-2, 0}, {-1, -1}, {0, -2}, {1, -1}};
-    fgs_real half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m), worst = FGS_ONE;
+    fgs_real worst = FGS_ONE;
     int32_t f0;
     int k;
-    L->local.origin_x = pose->x - half;
-    L->local.origin_y = pose->y - half;
-    fgs_grid_clear(&L->local);
+    local_at(s, pose);
     fgs_grid_add_hits(&L->local, pose, scan);
     fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
     f0 = fgs_fitness_eval(&s->fitness, pose);
@@ -592,7 +605,7 @@ static bool snapped(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     fgs_keyframe *now, *prev;
     const fgs_keyframe *old = NULL;
     fgs_pose jump, registered;
-    fgs_real best_d = 0, half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m), m_old;
+    fgs_real best_d = 0, m_old;
     uint16_t i;
     if (c->snap_m <= 0 || s->kf_count < c->min_gap + 2) return false;
     now = kf_by_index(s, (uint16_t)(s->kf_count - 1));
@@ -612,14 +625,7 @@ static bool snapped(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     if (old == NULL) return false;
     /* drift, not a push: the scan still fits the recent keyframes where the
      * odometry put it (a push moved the robot away from them) */
-    L->local.origin_x = now->pose.x - half;
-    L->local.origin_y = now->pose.y - half;
-    fgs_grid_clear(&L->local);
-    for (i = 1; i <= c->render_keyframes && i < s->kf_count; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
-        fgs_slam_keyframe_scan(k, &L->scan);
-        fgs_grid_add_hits(&L->local, &k->pose, &L->scan);
-    }
+    fgs_slam_render_recent(s, &now->pose, 1, c->render_keyframes);
     fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.search_beams));
     if (fgs_fitness_match(&s->fitness, &info->predicted) + c->snap_push_margin <
         fgs_fitness_match(&s->fitness, &now->pose)) {

@@ -238,19 +238,15 @@ static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *cent
  * local map is the scratch (it is re-rendered before each loop use). */
 static bool fits_recent(fgs_slam *s, const fgs_scan *scan, const fgs_pose *from, const fgs_pose *to)
 {
-    fgs_slam_loop *L = &s->loop;
-    fgs_real half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m);
-    uint16_t i;
-    L->local.origin_x = from->x - half;
-    L->local.origin_y = from->y - half;
-    fgs_grid_clear(&L->local);
-    for (i = 0; i < s->cfg.shift_recent && i < s->kf_count; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
-        fgs_slam_keyframe_scan(k, &L->scan);
-        fgs_grid_add_hits(&L->local, &k->pose, &L->scan);
-    }
-    fgs_fitness_prepare(&s->coarse, &L->local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
+    fgs_slam_render_recent(s, from, 0, s->cfg.shift_recent);
+    fgs_fitness_prepare(&s->coarse, &s->loop.local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
     return fgs_fitness_match(&s->coarse, to) >= fgs_fitness_match(&s->coarse, from);
+}
+
+/* Within 90 deg of the last registered heading. */
+static bool near_last(const fgs_slam *s, const fgs_pose *p)
+{
+    return fgs_abs(fgs_angle_wrap(p->theta - s->pose.theta)) <= FGS_PI / 2;
 }
 
 /* The GA from the sweep's basins, a few chromosomes around each (only
@@ -260,7 +256,7 @@ static bool refine_basins(fgs_slam *s, const fgs_pose *basins, size_t nb, const 
 {
     size_t i, k, n = 0, use = 0, per;
     for (i = 0; i < nb; i++) {
-        use += !near_only || fgs_abs(fgs_angle_wrap(basins[i].theta - s->pose.theta)) <= FGS_PI / 2;
+        use += !near_only || near_last(s, &basins[i]);
     }
     if (use == 0) {
         return false;
@@ -272,7 +268,7 @@ static bool refine_basins(fgs_slam *s, const fgs_pose *basins, size_t nb, const 
         if (per > 4 * (FGS_GA_MAX_POP / FGS_RECOVER_BASINS)) per = 4 * (FGS_GA_MAX_POP / FGS_RECOVER_BASINS);
     }
     for (i = 0; i < nb; i++) {
-        if (near_only && fgs_abs(fgs_angle_wrap(basins[i].theta - s->pose.theta)) > FGS_PI / 2) continue;
+        if (near_only && !near_last(s, &basins[i])) continue;
         for (k = 0; k < per && n < FGS_GA_MAX_POP; k++) {
             fgs_pose p = basins[i];
             if (k > 0) {
@@ -309,7 +305,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     fgs_pose basins[FGS_RECOVER_BASINS];
     int32_t basin_fit[FGS_RECOVER_BASINS];
     size_t nb = 0;
-    fgs_real m, c, known, mk, turn;
+    fgs_real m, c, turn;
     bool ok;
     fgs_fitness_prepare_coarse(&s->coarse, &s->grid, scan, fgs_slam_stride(scan, s->cfg.recover_beams));
     sw.radius_m = s->cfg.recover_r_s_m;
@@ -350,7 +346,6 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
         }
     }
     c = fgs_fitness_contradiction(&s->fitness, &fine.best);
-    mk = fgs_fitness_known_match(&s->fitness, &fine.best, &known);
     turn = turn_from_last(s, &fine.best);
     if (shift && fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta)) < s->cfg.shift_turn_rad) {
         /* near the registered heading: a clear gain, no new contradiction */
@@ -360,6 +355,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
          * the wrong way round matches well too. The match it must reach is
          * judged on the end points in known map (at least half of them):
          * a pose looking into unexplored space is not held against it. */
+        fgs_real known, mk = fgs_fitness_known_match(&s->fitness, &fine.best, &known);
         fgs_real judged = known >= FGS_ONE / 2 ? mk : 0;
         fgs_real c_max = FGS_DIV(contradicted, FGS_I(2));
         if (c_max < FGS_R(0.02)) {
@@ -500,13 +496,11 @@ fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
             if (info.match < s->cfg.recover_match && s->scans > 1 &&
                 fgs_fitness_contradiction(&s->fitness, &ga.best) >= s->cfg.recover_contradiction) {
                 info.recovery_tried = true;
-                s->last.prediction = info.prediction; /* recover() reads the radii */
                 info.recovered = recover(s, scan, &center, &ga, &info.match, false);
             } else if (info.match < s->cfg.shift_match && s->scans > 1) {
                 /* a second opinion that is not taken leaves the run as it
                  * was: the random stream goes back to where it stood */
                 fgs_rng saved = s->rng;
-                s->last.prediction = info.prediction;
                 info.recovered = recover(s, scan, &center, &ga, &info.match, true);
                 info.recovery_tried = info.recovered;
                 if (!info.recovered) {

@@ -9,6 +9,9 @@ void fgs_slam_loop_init(fgs_slam *s);
 void fgs_slam_loop_step(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info);
 /* All pending correction and rebuild work, unbounded. */
 void fgs_slam_loop_finish(fgs_slam *s);
+/* The loop's local map, centred at center, from the end points of the
+ * newest keyframes but `skip`, `count` of them (fewer if there are not). */
+void fgs_slam_render_recent(fgs_slam *s, const fgs_pose *center, uint16_t skip, uint16_t count);
 /* A stored keyframe as a scan (geometry and ranges). */
 void fgs_slam_keyframe_scan(const fgs_keyframe *k, fgs_scan *out);
 /* Beam stride so that at most `beams` returned beams are used. */
