@@ -135,7 +135,7 @@ static void frame(const fgs_fitness *f, const fgs_pose *pose, fgs_real *c, fgs_r
 }
 
 /* Field at a point (cell units, already half-cell shifted), x SCALE; -1 outside. */
-static int32_t field_at(const fgs_fitness *f, fgs_real wx, fgs_real wy, size_t *idx_out)
+static inline int32_t field_at(const fgs_fitness *f, fgs_real wx, fgs_real wy, size_t *idx_out)
 {
     int32_t ix, iy, w = f->field_width;
     fgs_real fx, fy, top, bot, v;
@@ -258,6 +258,9 @@ static void keep_best(const fgs_fitness_sweep_config *cfg, const fgs_pose *p, in
                       int32_t *bf, size_t cap, size_t *n)
 {
     size_t i, at;
+    if (*n == cap && bf[cap - 1] >= v) {
+        return; /* below every kept entry: no neighbour of it is worse either */
+    }
     for (i = 0; i < *n; i++) {
         fgs_real dx = fgs_abs(best[i].x - p->x), dy = fgs_abs(best[i].y - p->y);
         fgs_real dt = fgs_abs(fgs_angle_wrap(best[i].theta - p->theta));
@@ -273,9 +276,6 @@ static void keep_best(const fgs_fitness_sweep_config *cfg, const fgs_pose *p, in
             (*n)--;
             break;
         }
-    }
-    if (*n == cap && bf[cap - 1] >= v) {
-        return;
     }
     at = *n < cap ? *n : cap - 1;
     while (at > 0 && bf[at - 1] < v) {
