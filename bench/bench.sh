@@ -16,6 +16,22 @@ if [ ! -f "$shared/run.py" ]; then
 fi
 python3 "$shared/run.py" --levels "${BENCH_LEVELS:-mild,moderate,severe}" --seeds "${BENCH_SEEDS:-1}" \
     --replay "$replay" --work "$work" | tee "$work/table.txt"
+# run.py's ms/scan is wall time over the whole process (log parsing and map
+# export included); the core's own time per scan, corrections included, is
+# stats.csv's time_us: its median and mean per run
+python3 - "$work" <<'PY'
+import csv, os, statistics, sys
+work = sys.argv[1]
+print("core time per scan (stats.csv time_us, corrections included): median / mean / p90 ms")
+for d in sorted(os.listdir(work)):
+    p = os.path.join(work, d, "stats.csv")
+    if not os.path.isfile(p) or d in ("rss", "cg"):
+        continue
+    t = sorted(int(r["time_us"]) for r in csv.DictReader(open(p)))
+    if t:
+        print("  %-32s %6.2f %6.2f %6.1f" % (d, statistics.median(t) / 1e3, sum(t) / len(t) / 1e3,
+                                             t[int(0.9 * len(t))] / 1e3))
+PY
 
 log="$work/intel-corrected-moderate-1.log"
 [ -f "$log" ] || python3 "$shared/mkodo.py" ../shared/data/carmen/intel-corrected.log.gz moderate 1 "$log" "$work/intel.tum"

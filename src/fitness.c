@@ -252,8 +252,12 @@ fgs_real fgs_fitness_known_match(const fgs_fitness *f, const fgs_pose *pose, fgs
     return known == 0 ? 0 : FGS_DIV(FGS_I(hits), FGS_I(known));
 }
 
-/* Keeps best[] sorted, best first, with no two entries within one lattice
- * step and one angle step of each other. */
+/* Keeps best[] sorted, best first. A pose within one lattice step and one
+ * angle step of a kept entry replaces the first such entry if it beats it,
+ * else it is dropped; a second neighbour may stay, so basins can lie side
+ * by side where the fit is good. (Removing every neighbour measured worse:
+ * over data seeds 1-10, 3 of 10 aces severe runs lost instead of 1: the
+ * recovery and the loop search seed the GA from these basins.) */
 static void keep_best(const fgs_fitness_sweep_config *cfg, const fgs_pose *p, int32_t v, fgs_pose *best,
                       int32_t *bf, size_t cap, size_t *n)
 {

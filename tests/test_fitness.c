@@ -190,6 +190,44 @@ static void test_known_match_judges_the_known_half(void **state)
     free(buf);
 }
 
+/* The coarse lattice sweep the recovery starts from: all round, 1.2 m about
+ * a centre 0.6 m and 20 deg off. Its basins come best first, no two at one
+ * lattice pose, the best near the true pose, and a capacity of one keeps
+ * the same best. */
+static void test_sweep_keeps_basins_best_first(void **state)
+{
+    fgs_pose truth = {FGS_R(0.4), FGS_R(-0.3), FGS_R(0.35)}, center = truth, best[8], one;
+    int32_t bf[8], one_f;
+    fgs_fitness_sweep_config sw;
+    size_t n = 0, n1 = 0, i, j;
+    (void)state;
+    synth_scan(&world, 0.4, -0.3, 0.35, 181, 30, 0.01, 5, &scan);
+    assert_int_equal(fgs_fitness_prepare_coarse(&fit, &grid, &scan, 3), FGS_OK);
+    center.x += FGS_R(0.5);
+    center.y -= FGS_R(0.33);
+    center.theta += FGS_DEG(20.0);
+    sw.radius_m = FGS_R(1.2);
+    sw.step_m = FGS_MUL(grid.resolution_m, FGS_I(FGS_GRID_COARSE));
+    sw.half_angle_rad = FGS_PI;
+    sw.angle_step_rad = FGS_DEG(3.0);
+    assert_int_equal(fgs_fitness_sweep(&fit, &center, &sw, best, bf, 8, &n), FGS_OK);
+    assert_int_equal(n, 8);
+    for (i = 0; i < n; i++) {
+        if (i > 0) assert_true(bf[i - 1] >= bf[i]);
+        for (j = 0; j < i; j++) {
+            assert_false(best[i].x == best[j].x && best[i].y == best[j].y && best[i].theta == best[j].theta);
+        }
+    }
+    print_message("sweep best %.2f %.2f %.1f deg (truth 0.40 -0.30 20.1)\n", FGS_TO_DOUBLE(best[0].x),
+                  FGS_TO_DOUBLE(best[0].y), FGS_TO_DOUBLE(best[0].theta) * 57.29578);
+    assert_true(fgs_hypot(best[0].x - truth.x, best[0].y - truth.y) <= FGS_R(0.25));
+    assert_true(fgs_abs(fgs_angle_wrap(best[0].theta - truth.theta)) <= FGS_DEG(6.0));
+    assert_int_equal(fgs_fitness_sweep(&fit, &center, &sw, &one, &one_f, 1, &n1), FGS_OK);
+    assert_int_equal(n1, 1);
+    assert_int_equal(one_f, bf[0]);
+    assert_true(one.x == best[0].x && one.y == best[0].y && one.theta == best[0].theta);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -200,6 +238,7 @@ int main(void)
         cmocka_unit_test(test_seeing_through_a_wall_is_penalised),
         cmocka_unit_test(test_prior_breaks_ties_towards_odometry),
         cmocka_unit_test(test_known_match_judges_the_known_half),
+        cmocka_unit_test(test_sweep_keeps_basins_best_first),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -62,8 +62,9 @@ typedef struct fgs_fitness_sweep_config {
 } fgs_fitness_sweep_config;
 
 /* Exhaustive lattice search around center: writes the best `capacity`
- * distinct poses (no two within one step and one angle step), best first,
- * and their number to *count. Cost: lattice points x prepared beams, with no
+ * basins, best first, and their number to *count; a pose within one step
+ * and one angle step of a kept basin replaces the first such basin it beats
+ * or is dropped (two neighbours can both stay). Cost: lattice points x prepared beams, with no
  * trig inside the loop. The GA then starts from these basins. */
 FGS_API fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center,
                                      const fgs_fitness_sweep_config *cfg, fgs_pose *best, int32_t *best_fitness,
