@@ -62,7 +62,8 @@ typedef struct fgs_slam_config {
     fgs_real write_min_match;   /* below it (and contradicting free space) a scan is not written to the map */
     /* Second opinion (a push the odometry prior held back): below
      * shift_match, where the recovery is not tried, its all-round sweep runs
-     * anyway. A pose turned less than shift_turn from the registered one is
+     * anyway (and stops there when its best basin is the registered pose's:
+     * nothing to give a second opinion on). A pose turned less than shift_turn from the registered one is
      * taken when it matches shift_gain better with no more contradiction; one
      * turned further by the recovery's own rule. 0 disables it. A pose
      * either takes must also fit the last shift_recent scans at least as
