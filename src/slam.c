@@ -27,7 +27,7 @@ void fgs_slam_config_default(fgs_slam_config *cfg)
     cfg->recover_r_s_m = FGS_R(1.2);
     cfg->recover_r_theta_rad = FGS_PI;
     cfg->recover_beams = 60;
-    cfg->shift_match = FGS_R(0.85);
+    cfg->shift_match = FGS_R(0.8);
     cfg->shift_gain = FGS_R(0.08);
     cfg->shift_turn_rad = FGS_DEG(45.0);
     cfg->recover_near_slack = FGS_R(0.05);
@@ -352,13 +352,8 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     c = fgs_fitness_contradiction(&s->fitness, &fine.best);
     turn = turn_from_last(s, &fine.best);
     if (shift && fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta)) < s->cfg.shift_turn_rad) {
-        /* near the registered heading: a clear gain, no new contradiction,
-         * and the gain holds on the end points in known map (a registered
-         * pose that looks partly into unmapped space matches little for
-         * that alone; a pose aliased onto known structure is no better) */
-        fgs_real ka, kb, mka = fgs_fitness_known_match(&s->fitness, &ga->best, &ka);
-        fgs_real mkb = fgs_fitness_known_match(&s->fitness, &fine.best, &kb);
-        ok = m >= *match + s->cfg.shift_gain && c <= contradicted && mkb >= mka + s->cfg.shift_gain;
+        /* near the registered heading: a clear gain, no new contradiction */
+        ok = m >= *match + s->cfg.shift_gain && c <= contradicted;
     } else {
         /* the further it turns, the more evidence it takes: a corridor seen
          * the wrong way round matches well too. The match it must reach is
