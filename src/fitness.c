@@ -252,8 +252,14 @@ fgs_real fgs_fitness_known_match(const fgs_fitness *f, const fgs_pose *pose, fgs
     return known == 0 ? 0 : FGS_DIV(FGS_I(hits), FGS_I(known));
 }
 
-/* Keeps best[] sorted, best first. A pose within one lattice step and one
- * angle step of a kept entry replaces the first such entry if it beats it,
+bool fgs_fitness_same_basin(const fgs_fitness_sweep_config *cfg, const fgs_pose *a, const fgs_pose *b)
+{
+    return fgs_abs(a->x - b->x) <= cfg->step_m && fgs_abs(a->y - b->y) <= cfg->step_m &&
+           fgs_abs(fgs_angle_wrap(a->theta - b->theta)) <= cfg->angle_step_rad;
+}
+
+/* Keeps best[] sorted, best first. A pose in the same basin as a kept
+ * entry replaces the first such entry if it beats it,
  * else it is dropped; a second neighbour may stay, so basins can lie side
  * by side where the fit is good. (Removing every neighbour measured worse:
  * over data seeds 1-10, 3 of 10 aces severe runs lost instead of 1: the
@@ -266,9 +272,7 @@ static void keep_best(const fgs_fitness_sweep_config *cfg, const fgs_pose *p, in
         return; /* below every kept entry: no neighbour of it is worse either */
     }
     for (i = 0; i < *n; i++) {
-        fgs_real dx = fgs_abs(best[i].x - p->x), dy = fgs_abs(best[i].y - p->y);
-        fgs_real dt = fgs_abs(fgs_angle_wrap(best[i].theta - p->theta));
-        if (dx <= cfg->step_m && dy <= cfg->step_m && dt <= cfg->angle_step_rad) {
+        if (fgs_fitness_same_basin(cfg, &best[i], p)) {
             if (bf[i] >= v) {
                 return; /* a better neighbour is kept already */
             }

@@ -318,8 +318,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     }
     /* no odometry prior: the odometry is what is wrong here */
     fgs_fitness_set_prior(&s->fitness, center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad, 0);
-    if (shift && fgs_abs(basins[0].x - ga->best.x) <= sw.step_m && fgs_abs(basins[0].y - ga->best.y) <= sw.step_m &&
-        fgs_abs(fgs_angle_wrap(basins[0].theta - ga->best.theta)) <= sw.angle_step_rad) {
+    if (shift && fgs_fitness_same_basin(&sw, &basins[0], &ga->best)) {
         return false; /* the sweep's best basin is where the registration is: no second opinion to give */
     }
     if (!refine_basins(s, basins, nb, &sw, false, &fine)) {

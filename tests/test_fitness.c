@@ -222,6 +222,15 @@ static void test_sweep_keeps_basins_best_first(void **state)
                   FGS_TO_DOUBLE(best[0].y), FGS_TO_DOUBLE(best[0].theta) * 57.29578);
     assert_true(fgs_hypot(best[0].x - truth.x, best[0].y - truth.y) <= FGS_R(0.25));
     assert_true(fgs_abs(fgs_angle_wrap(best[0].theta - truth.theta)) <= FGS_DEG(6.0));
+    {
+        /* within a lattice step and an angle step is one basin; two steps off is not */
+        fgs_pose a = best[0], b = best[0];
+        b.x += FGS_MUL(sw.step_m, FGS_R(0.9));
+        b.theta += FGS_MUL(sw.angle_step_rad, FGS_R(0.9));
+        assert_true(fgs_fitness_same_basin(&sw, &a, &b));
+        b.y += 2 * sw.step_m;
+        assert_false(fgs_fitness_same_basin(&sw, &a, &b));
+    }
     assert_int_equal(fgs_fitness_sweep(&fit, &center, &sw, &one, &one_f, 1, &n1), FGS_OK);
     assert_int_equal(n1, 1);
     assert_int_equal(one_f, bf[0]);

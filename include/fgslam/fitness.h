@@ -62,13 +62,16 @@ typedef struct fgs_fitness_sweep_config {
 } fgs_fitness_sweep_config;
 
 /* Exhaustive lattice search around center: writes the best `capacity`
- * basins, best first, and their number to *count; a pose within one step
- * and one angle step of a kept basin replaces the first such basin it beats
- * or is dropped (two neighbours can both stay). Cost: lattice points x prepared beams, with no
- * trig inside the loop. The GA then starts from these basins. */
+ * basins, best first, and their number to *count; a pose in the same basin
+ * as a kept one (fgs_fitness_same_basin) replaces the first such basin it
+ * beats or is dropped (two neighbours can both stay). Cost: lattice points
+ * x prepared beams, with no trig inside the loop. The GA then starts from
+ * these basins. */
 FGS_API fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center,
                                      const fgs_fitness_sweep_config *cfg, fgs_pose *best, int32_t *best_fitness,
                                      size_t capacity, size_t *count);
+/* Within one lattice step (in x and in y) and one angle step of each other. */
+FGS_API bool fgs_fitness_same_basin(const fgs_fitness_sweep_config *cfg, const fgs_pose *a, const fgs_pose *b);
 
 /* Motion prior p(x | u): a quadratic penalty weight * ((d / r_s)^2 +
  * (dtheta / r_theta)^2) around the odometry prediction, so that where the map

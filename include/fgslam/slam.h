@@ -63,9 +63,10 @@ typedef struct fgs_slam_config {
     /* Second opinion (a push the odometry prior held back): below
      * shift_match, where the recovery is not tried, its all-round sweep runs
      * anyway (and stops there when its best basin is the registered pose's:
-     * nothing to give a second opinion on). A pose turned less than shift_turn from the registered one is
-     * taken when it matches shift_gain better with no more contradiction; one
-     * turned further by the recovery's own rule. 0 disables it. A pose
+     * nothing to give a second opinion on). A pose turned less than
+     * shift_turn from the registered one is taken when it matches shift_gain
+     * better with no more contradiction; one turned further by the
+     * recovery's own rule. 0 disables it. A pose
      * either takes must also fit the last shift_recent scans at least as
      * well as the registered pose (0: no such check): an old part of the map
      * that drifted from the recent scans is the loop closure's to correct. */
