@@ -243,10 +243,20 @@ static bool fits_recent(fgs_slam *s, const fgs_scan *scan, const fgs_pose *from,
     return fgs_fitness_match(&s->coarse, to) >= fgs_fitness_match(&s->coarse, from);
 }
 
-/* Within 90 deg of the last registered heading. */
-static bool near_last(const fgs_slam *s, const fgs_pose *p)
+/* How far `p` turns from the last registered heading, radians (0..pi). */
+static fgs_real turn_abs(const fgs_slam *s, const fgs_pose *p)
 {
-    return fgs_abs(fgs_angle_wrap(p->theta - s->pose.theta)) <= FGS_PI / 2;
+    return fgs_abs(fgs_angle_wrap(p->theta - s->pose.theta));
+}
+
+/* Within 90 deg of the last registered heading. */
+static bool near_last(const fgs_slam *s, const fgs_pose *p) { return turn_abs(s, p) <= FGS_PI / 2; }
+
+/* A search that ran on top of another: its work counts too. */
+static void add_work(fgs_ga_result *to, const fgs_ga_result *from)
+{
+    to->evaluations += from->evaluations;
+    to->generations = (uint16_t)(to->generations + from->generations);
 }
 
 /* The GA from the sweep's basins, a few chromosomes around each (only
@@ -284,10 +294,7 @@ static bool refine_basins(fgs_slam *s, const fgs_pose *basins, size_t nb, const 
  * A push turns the robot 40 deg at most, but the odometry's heading
  * anywhere (its direction of travel changes), so a candidate's turn is
  * judged from the registered heading, not the odometry's. */
-static fgs_real turn_from_last(const fgs_slam *s, const fgs_pose *p)
-{
-    return FGS_DIV(fgs_abs(fgs_angle_wrap(p->theta - s->pose.theta)), FGS_PI);
-}
+static fgs_real turn_from_last(const fgs_slam *s, const fgs_pose *p) { return FGS_DIV(turn_abs(s, p), FGS_PI); }
 
 /* A push moved the robot where the prediction does not reach (thesis test
  * 1): sweep the coarse field all round the odometry pose, then let the GA,
@@ -316,11 +323,11 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
         nb == 0) {
         return false;
     }
-    /* no odometry prior: the odometry is what is wrong here */
-    fgs_fitness_set_prior(&s->fitness, center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad, 0);
     if (shift && fgs_fitness_same_basin(&sw, &basins[0], &ga->best)) {
         return false; /* the sweep's best basin is where the registration is: no second opinion to give */
     }
+    /* no odometry prior: the odometry is what is wrong here */
+    fgs_fitness_set_prior(&s->fitness, center, s->cfg.prior_sigma_m, s->cfg.prior_sigma_rad, 0);
     if (!refine_basins(s, basins, nb, &sw, false, &fine)) {
         return false;
     }
@@ -341,8 +348,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
             nn > 0 && refine_basins(s, basins, nn, &sw, true, &near)) {
             fgs_real mn = fgs_fitness_match(&s->fitness, &near.best);
             if (mn + s->cfg.recover_near_slack >= m) {
-                near.evaluations += fine.evaluations;
-                near.generations = (uint16_t)(near.generations + fine.generations);
+                add_work(&near, &fine);
                 fine = near;
                 m = mn;
             }
@@ -382,8 +388,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     if (!ok) {
         return false;
     }
-    fine.evaluations += ga->evaluations;
-    fine.generations = (uint16_t)(fine.generations + ga->generations);
+    add_work(&fine, ga);
     *ga = fine;
     *match = m;
     return true;
@@ -423,8 +428,8 @@ static void turn_check(fgs_slam *s, fgs_ga_result *ga, fgs_real *match)
     }
     if (fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, &res) == FGS_OK &&
         res.best_fitness > ga->best_fitness) {
-        res.evaluations += ga->evaluations + 60;
-        res.generations = (uint16_t)(res.generations + ga->generations);
+        add_work(&res, ga);
+        res.evaluations += 60; /* the heading scan */
         *ga = res;
         *match = fgs_fitness_match(&s->fitness, &ga->best);
     }
