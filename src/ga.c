@@ -1,6 +1,12 @@
 /* Island GA over robot poses (thesis 3.4-3.5.2). */
 #include "fgslam/ga.h"
 
+#include <string.h>
+
+#if FGS_GA_MEMO < 0 || (FGS_GA_MEMO & (FGS_GA_MEMO - 1)) != 0
+#error "FGS_GA_MEMO must be 0 or a power of two"
+#endif
+
 void fgs_ga_config_default(fgs_ga_config *cfg)
 {
     cfg->islands = 6;               /* thesis 4.3.6 uses 6 */
@@ -15,6 +21,7 @@ void fgs_ga_config_default(fgs_ga_config *cfg)
     cfg->incest_theta_rad = FGS_DEG(0.2);
     cfg->incest_min_distance = 1;
     cfg->polish_steps = 4;
+    cfg->memo = true;
 }
 
 typedef struct ga_run {
@@ -22,12 +29,42 @@ typedef struct ga_run {
     fgs_ga_fitness_fn fit;
     void *ctx;
     fgs_rng *rng;
+    fgs_ga_workspace *ws; /* its memo; NULL: none (the polish alone) */
     uint32_t evals;
+    uint32_t repeats;
 } ga_run;
 
+#if FGS_GA_MEMO > 0
+static uint32_t memo_slot(const fgs_pose *p)
+{
+    uint32_t h[3], m;
+    memcpy(h, p, sizeof h);
+    m = h[0] * 2654435761u ^ h[1] * 2246822519u ^ h[2] * 3266489917u;
+    m ^= m >> 15;
+    return m & (FGS_GA_MEMO - 1u);
+}
+#endif
+
+/* The fitness of *p, from the memo when this run has scored the very same
+ * pose (bit for bit) before. */
 static int32_t eval(ga_run *r, fgs_pose *p)
 {
     p->theta = fgs_angle_wrap(p->theta);
+#if FGS_GA_MEMO > 0
+    if (r->ws != NULL) {
+        uint32_t k = memo_slot(p), bit = 1u << (k & 31u);
+        fgs_ga_chromosome *m = &r->ws->memo[k];
+        if ((r->ws->memo_used[k >> 5] & bit) != 0 && memcmp(&m->pose, p, sizeof *p) == 0) {
+            r->repeats++;
+            return m->fitness;
+        }
+        r->evals++;
+        m->pose = *p;
+        m->fitness = r->fit(r->ctx, p);
+        r->ws->memo_used[k >> 5] |= bit;
+        return m->fitness;
+    }
+#endif
     r->evals++;
     return r->fit(r->ctx, p);
 }
@@ -282,7 +319,9 @@ void fgs_ga_polish(const fgs_ga_config *cfg, fgs_ga_fitness_fn fitness, void *ct
     r.fit = fitness;
     r.ctx = ctx;
     r.rng = NULL;
+    r.ws = NULL;
     r.evals = 0;
+    r.repeats = 0;
     polish(&r, best);
     if (evaluations != NULL) *evaluations += r.evals;
 }
@@ -304,7 +343,12 @@ fgs_result fgs_ga_run(const fgs_ga_config *cfg, fgs_ga_workspace *ws, const fgs_
     r.fit = fitness;
     r.ctx = ctx;
     r.rng = rng;
+    r.ws = (cfg->memo && FGS_GA_MEMO > 0) ? ws : NULL;
     r.evals = 0;
+    r.repeats = 0;
+#if FGS_GA_MEMO > 0
+    memset(ws->memo_used, 0, sizeof ws->memo_used);
+#endif
     for (i = 0; i < count; i++) {
         ws->pop[i].pose = initial[i];
         ws->pop[i].fitness = eval(&r, &ws->pop[i].pose);
@@ -346,6 +390,7 @@ fgs_result fgs_ga_run(const fgs_ga_config *cfg, fgs_ga_workspace *ws, const fgs_
     out->best_fitness = best.fitness;
     out->generations = gen;
     out->evaluations = r.evals;
+    out->repeats = r.repeats;
     out->elite_count = 0;
     for (i = 0; i < count && out->elite_count < FGS_KEYFRAME_ELITE; i++) {
         out->elite[out->elite_count++] = ws->pop[i];

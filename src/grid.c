@@ -253,10 +253,23 @@ static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t
     }
 }
 
-/* A cell stopped being occupied: recompute the field where it reached. */
+/* A cell stopped being occupied: recompute the field where it reached. The
+ * occupied cells within 2R are listed once, then each field cell takes the
+ * best kernel of those within R of it (the same maximum as searching its
+ * own (2R + 1)^2 neighbourhood, at a fraction of the nibble reads). */
 static void field_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
-    int32_t x, y, ox, oy;
+    int8_t lx[(4 * R + 1) * (4 * R + 1)], ly[(4 * R + 1) * (4 * R + 1)];
+    int32_t x, y, n = 0, i;
+    for (y = cy - 2 * R; y <= cy + 2 * R; y++) {
+        for (x = cx - 2 * R; x <= cx + 2 * R; x++) {
+            if (inside(g, x, y) && nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) >= FGS_GRID_OCC_MIN) {
+                lx[n] = (int8_t)(x - cx);
+                ly[n] = (int8_t)(y - cy);
+                n++;
+            }
+        }
+    }
     for (y = cy - R; y <= cy + R; y++) {
         if (y < 0 || y >= g->height) {
             continue;
@@ -266,11 +279,11 @@ static void field_recompute(fgs_grid *g, int32_t cx, int32_t cy)
             if (x < 0 || x >= g->width) {
                 continue;
             }
-            for (oy = y - R; oy <= y + R; oy++) {
-                for (ox = x - R; ox <= x + R; ox++) {
-                    uint8_t k = kernel_at(g, 8 * (ox - x), 8 * (oy - y));
-                    if (k > best && inside(g, ox, oy) &&
-                        nib_get(g, (size_t)oy * (size_t)g->width + (size_t)ox) >= FGS_GRID_OCC_MIN) {
+            for (i = 0; i < n; i++) {
+                int32_t dx = cx + lx[i] - x, dy = cy + ly[i] - y;
+                if (dx >= -R && dx <= R && dy >= -R && dy <= R) {
+                    uint8_t k = kernel_at(g, 8 * dx, 8 * dy);
+                    if (k > best) {
                         best = k;
                     }
                 }
@@ -306,21 +319,30 @@ static void coarse_stamp(fgs_grid *g, int32_t cx, int32_t cy)
     }
 }
 
+/* As field_recompute, on the coarse field. */
 static void coarse_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
-    int32_t x, y, ox, oy, cw = g->coarse_width, ch = g->coarse_height;
+    int8_t lx[(4 * R + 1) * (4 * R + 1)], ly[(4 * R + 1) * (4 * R + 1)];
+    int32_t x, y, n = 0, i, cw = g->coarse_width, ch = g->coarse_height;
+    for (y = cy - 2 * R; y <= cy + 2 * R; y++) {
+        for (x = cx - 2 * R; x <= cx + 2 * R; x++) {
+            if (x >= 0 && y >= 0 && x < cw && y < ch && g->coarse_count[(size_t)y * (size_t)cw + (size_t)x] != 0) {
+                lx[n] = (int8_t)(x - cx);
+                ly[n] = (int8_t)(y - cy);
+                n++;
+            }
+        }
+    }
     for (y = cy - R; y <= cy + R; y++) {
         if (y < 0 || y >= ch) continue;
         for (x = cx - R; x <= cx + R; x++) {
             uint8_t best = 0;
             if (x < 0 || x >= cw) continue;
-            for (oy = y - R; oy <= y + R; oy++) {
-                for (ox = x - R; ox <= x + R; ox++) {
-                    uint8_t k = kernel_at(g, 8 * (ox - x), 8 * (oy - y));
-                    if (k > best && ox >= 0 && oy >= 0 && ox < cw && oy < ch &&
-                        g->coarse_count[(size_t)oy * (size_t)cw + (size_t)ox] != 0) {
-                        best = k;
-                    }
+            for (i = 0; i < n; i++) {
+                int32_t dx = cx + lx[i] - x, dy = cy + ly[i] - y;
+                if (dx >= -R && dx <= R && dy >= -R && dy <= R) {
+                    uint8_t k = kernel_at(g, 8 * dx, 8 * dy);
+                    if (k > best) best = k;
                 }
             }
             g->coarse_field[(size_t)y * (size_t)cw + (size_t)x] = best;

@@ -121,6 +121,52 @@ static void test_same_seed_same_result(void **state)
     assert_int_equal(a.generations, b.generations);
 }
 
+static unsigned long calls;
+static int32_t counted_fitness(void *ctx, const fgs_pose *p)
+{
+    calls++;
+    return fgs_fitness_eval((const fgs_fitness *)ctx, p);
+}
+
+/* The memo answers repeated poses and changes nothing else: the same best
+ * pose, fitness, generations and terminating generation as calling the
+ * fitness every time, with every answer it gave one call fewer. */
+static void test_memo_changes_nothing_but_calls(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_result with, without;
+    fgs_rng rng;
+    unsigned long calls_with, calls_without;
+    size_t n = make_cloud(TX + 0.3, TY - 0.2, TT + 0.1, 0.5, 0.2, 150, 11), i;
+    (void)state;
+    fgs_ga_config_default(&cfg);
+    assert_true(cfg.memo);
+    calls = 0;
+    fgs_rng_seed(&rng, 7);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, counted_fitness, &fit, &rng, &with), FGS_OK);
+    calls_with = calls;
+    cfg.memo = false;
+    calls = 0;
+    n = make_cloud(TX + 0.3, TY - 0.2, TT + 0.1, 0.5, 0.2, 150, 11);
+    fgs_rng_seed(&rng, 7);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, counted_fitness, &fit, &rng, &without), FGS_OK);
+    calls_without = calls;
+    assert_memory_equal(&with.best, &without.best, sizeof with.best);
+    assert_int_equal(with.best_fitness, without.best_fitness);
+    assert_int_equal(with.generations, without.generations);
+    assert_int_equal(with.elite_count, without.elite_count);
+    for (i = 0; i < with.elite_count; i++) {
+        assert_memory_equal(&with.elite[i], &without.elite[i], sizeof with.elite[i]);
+    }
+    assert_int_equal(with.evaluations, calls_with);
+    assert_int_equal(without.evaluations, calls_without);
+    assert_int_equal(without.repeats, 0);
+    assert_int_equal(with.evaluations + with.repeats, without.evaluations);
+    /* lattice mutations and gene swaps repeat poses: a real share is saved */
+    assert_true(with.repeats * 5 > without.evaluations);
+    print_message("memo: %lu fitness calls instead of %lu\n", calls_with, calls_without);
+}
+
 static void test_terminating_generation_is_kept(void **state)
 {
     fgs_ga_config cfg;
@@ -181,6 +227,7 @@ int main(void)
         cmocka_unit_test(test_recovers_offset_inside_the_cloud),
         cmocka_unit_test(test_drifts_to_a_pose_outside_the_cloud),
         cmocka_unit_test(test_same_seed_same_result),
+        cmocka_unit_test(test_memo_changes_nothing_but_calls),
         cmocka_unit_test(test_terminating_generation_is_kept),
         cmocka_unit_test(test_single_island_and_tiny_population_work),
         cmocka_unit_test(test_bad_arguments_are_refused),

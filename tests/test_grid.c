@@ -164,6 +164,74 @@ static void test_coarse_field_follows_occupied_blocks(void **state)
     guards_intact();
 }
 
+/* Brute force: the best kernel over occupied cells within the radius. */
+static uint8_t field_reference(const fgs_grid *g, int32_t x, int32_t y, bool coarse)
+{
+    int32_t w = coarse ? g->coarse_width : g->width, h = coarse ? g->coarse_height : g->height, dx, dy;
+    uint8_t best = 0;
+    for (dy = -FGS_GRID_FIELD_RADIUS; dy <= FGS_GRID_FIELD_RADIUS; dy++) {
+        for (dx = -FGS_GRID_FIELD_RADIUS; dx <= FGS_GRID_FIELD_RADIUS; dx++) {
+            int32_t ox = x + dx, oy = y + dy, d2 = 64 * (dx * dx + dy * dy);
+            bool occ;
+            if (ox < 0 || oy < 0 || ox >= w || oy >= h) continue;
+            occ = coarse ? g->coarse_count[oy * w + ox] != 0 : fgs_grid_get(g, ox, oy) >= FGS_GRID_OCC_MIN;
+            if (occ && d2 < FGS_GRID_KERNEL_TABLE && g->kernel[d2] > best) best = g->kernel[d2];
+        }
+    }
+    return best;
+}
+
+/* Cells set and cleared at random, edges included: the incrementally kept
+ * fields equal a recomputation from scratch after every step. */
+static void test_fields_match_a_recomputation_after_clears(void **state)
+{
+    fgs_grid g;
+    fgs_rng rng;
+    int step;
+    (void)state;
+    make(&g);
+    fgs_rng_seed(&rng, 3);
+    for (step = 0; step < 600; step++) {
+        int32_t x = (int32_t)fgs_rng_below(&rng, W), y = (int32_t)fgs_rng_below(&rng, H), i, j;
+        if (step % 3 == 0 && step > 0) {
+            /* clear a cell near an occupied one: the recompute path */
+            x = x % 12 + 8 * (int32_t)(step % 7);
+            y = y % 12 + 6 * (int32_t)(step % 5);
+        }
+        fgs_grid_set(&g, x, y, (uint8_t)(fgs_rng_below(&rng, 2) ? 15 : 2));
+        for (j = 0; j < H; j++) {
+            for (i = 0; i < W; i++) {
+                if (fgs_grid_field(&g, i, j) != field_reference(&g, i, j, false)) {
+                    fail_msg("step %d: field (%d, %d) = %u, recomputed %u", step, (int)i, (int)j,
+                             (unsigned)fgs_grid_field(&g, i, j), (unsigned)field_reference(&g, i, j, false));
+                }
+            }
+        }
+        for (j = 0; j < g.coarse_height; j++) {
+            for (i = 0; i < g.coarse_width; i++) {
+                assert_int_equal(g.coarse_field[j * g.coarse_width + i], field_reference(&g, i, j, true));
+            }
+        }
+    }
+    /* then every cell cleared, column by column: blocks empty one by one */
+    for (step = 0; step < W * H; step++) {
+        int32_t x = step / H, y = step % H, i, j;
+        fgs_grid_set(&g, x, y, 2);
+        for (j = 0; j < g.coarse_height; j++) {
+            for (i = 0; i < g.coarse_width; i++) {
+                assert_int_equal(g.coarse_field[j * g.coarse_width + i], field_reference(&g, i, j, true));
+            }
+        }
+        for (j = 0; j < H && step % 16 == 0; j++) {
+            for (i = 0; i < W; i++) {
+                assert_int_equal(fgs_grid_field(&g, i, j), field_reference(&g, i, j, false));
+            }
+        }
+    }
+    assert_int_equal(g.occupied, 0);
+    guards_intact();
+}
+
 static fgs_scan scan;
 
 static void test_init_zeroed_equals_init_on_a_zero_buffer(void **state)
@@ -283,6 +351,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bytes_needed_is_one_and_a_half_per_cell_plus_coarse),
         cmocka_unit_test(test_coarse_field_follows_occupied_blocks),
+        cmocka_unit_test(test_fields_match_a_recomputation_after_clears),
         cmocka_unit_test(test_init_rejects_short_buffer_and_bad_args),
         cmocka_unit_test(test_nibbles_round_trip_without_crosstalk),
         cmocka_unit_test(test_outside_reads_zero_and_writes_are_refused),

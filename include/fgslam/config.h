@@ -66,6 +66,9 @@
 #if !defined(FGS_GA_MAX_ISLANDS)
 #define FGS_GA_MAX_ISLANDS 16
 #endif
+#if !defined(FGS_GA_MEMO)
+#define FGS_GA_MEMO 1024 /* scored poses one GA run remembers (power of two, 0 = none): 16 bytes each */
+#endif
 #if !defined(FGS_KEYFRAME_ELITE)
 #define FGS_KEYFRAME_ELITE 8 /* terminating-generation chromosomes kept per keyframe */
 #endif

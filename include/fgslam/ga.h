@@ -15,9 +15,15 @@
  * search (sub-cell accuracy the constant-step mutations cannot reach).
  *
  * The fitness is a callback so the GA knows nothing of maps; slam.c plugs in
- * fgs_fitness_eval. Deterministic for a given rng state.
+ * fgs_fitness_eval. It must depend on the pose alone during a run: crossover
+ * recombines genes that already exist and mutation moves on a lattice, so
+ * about half of the poses a run scores are repeats (ACES replay: 46 %), and
+ * the run answers those from a memo of FGS_GA_MEMO slots (the last pose
+ * scored per slot, found by the pose's bits: the result is the same as
+ * calling the fitness again). Deterministic for a given rng state.
  *
- * Memory: fgs_ga_workspace is ~ 4 * FGS_GA_MAX_POP * 16 bytes; no heap.
+ * Memory: fgs_ga_workspace is ~ 4 * FGS_GA_MAX_POP * 16 bytes plus
+ * FGS_GA_MEMO * 16 bytes; no heap.
  */
 #ifndef FGS_GA_H
 #define FGS_GA_H
@@ -39,6 +45,7 @@ typedef struct fgs_ga_config {
     fgs_real incest_theta_rad;
     uint16_t incest_min_distance; /* crossover needs at least this many differing genes */
     uint16_t polish_steps;      /* halvings of the greedy polish; 0 = none */
+    bool memo;                  /* answer repeated poses from the memo (default; the same result, fewer calls) */
 } fgs_ga_config;
 
 typedef struct fgs_ga_chromosome {
@@ -50,7 +57,8 @@ typedef struct fgs_ga_result {
     fgs_pose best;
     int32_t best_fitness;
     uint16_t generations;     /* generations run, islands + merged */
-    uint32_t evaluations;     /* fitness calls */
+    uint32_t evaluations;     /* fitness calls (the memo's answers not counted) */
+    uint32_t repeats;         /* poses answered from the memo */
     uint16_t elite_count;     /* chromosomes in elite[] */
     fgs_ga_chromosome elite[FGS_KEYFRAME_ELITE]; /* best of the terminating generation */
 } fgs_ga_result;
@@ -59,6 +67,10 @@ typedef struct fgs_ga_workspace {
     fgs_ga_chromosome pop[FGS_GA_MAX_POP];
     fgs_ga_chromosome pool[3 * FGS_GA_MAX_POP];
     uint16_t island_of[FGS_GA_MAX_POP];
+#if FGS_GA_MEMO > 0
+    fgs_ga_chromosome memo[FGS_GA_MEMO];       /* scored poses, by hash of the pose's bits */
+    uint32_t memo_used[(FGS_GA_MEMO + 31) / 32]; /* which slots this run filled */
+#endif
 } fgs_ga_workspace;
 
 FGS_API void fgs_ga_config_default(fgs_ga_config *cfg);
