@@ -290,7 +290,7 @@ static void set_pose(fgs_carmen_pose *p, const double *v)
 static fgs_result parse_flaser(fgs_carmen_reader *r, fgs_carmen_record *rec)
 {
     static const char what[] = "FLASER";
-    double amin, astep, pose[6], max_range = fgs_carmen_max_range(r);
+    double amin = 0.0, astep = 0.0, pose[6], max_range = fgs_carmen_max_range(r);
     long n;
     size_t tail;
     fgs_result e = read_count(r, what, 1, &n);

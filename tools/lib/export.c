@@ -183,7 +183,7 @@ fgs_result fgs_export_render(const fgs_grid *g, const fgs_export_box *box, uint8
 static fgs_result render_new(const fgs_grid *g, const fgs_export_box *box, uint8_t **out, char *err, size_t errlen)
 {
     size_t n;
-    uint8_t *gray;
+    uint8_t *gray = NULL;
     if (g == NULL || box == NULL || !box_ok(g, box)) {
         return report(err, errlen, FGS_ERR_ARG, "export: bad grid or crop box");
     }
@@ -215,7 +215,7 @@ static fgs_result write_pgm(const fgs_grid *g, const fgs_export_box *box, const 
 
 fgs_result fgs_export_pgm(const fgs_grid *g, const fgs_export_box *box, const char *path, char *err, size_t errlen)
 {
-    uint8_t *gray;
+    uint8_t *gray = NULL;
     fgs_result e = render_new(g, box, &gray, err, errlen);
     if (e == FGS_OK) {
         e = write_pgm(g, box, gray, path, err, errlen);
@@ -401,7 +401,7 @@ fgs_result fgs_export_png(const fgs_grid *g, const fgs_export_box *box, const fg
                           const fgs_export_point *traj, size_t n, const char *path, char *err, size_t errlen)
 {
     fgs_export_config defaults;
-    uint8_t *gray;
+    uint8_t *gray = NULL;
     fgs_result e;
     if (traj == NULL && n > 0) {
         return report(err, errlen, FGS_ERR_ARG, "export: trajectory missing");
@@ -423,7 +423,7 @@ fgs_result fgs_export_map(const fgs_grid *g, const fgs_export_config *cfg, const
     fgs_export_config defaults;
     fgs_export_box box;
     char *path, image[256];
-    uint8_t *gray;
+    uint8_t *gray = NULL;
     size_t len;
     fgs_result e;
     if (g == NULL || dir == NULL || base == NULL || (traj == NULL && n > 0)) {
