@@ -232,22 +232,18 @@ uint8_t fgs_grid_field(const fgs_grid *g, int32_t ix, int32_t iy)
 /* Raise the field around an end point at eighth (qx, qy) of cell (cx, cy). */
 static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t qy)
 {
-    int32_t dx, dy;
-    for (dy = -R; dy <= R; dy++) {
-        int32_t y = cy + dy;
-        if (y < 0 || y >= g->height) {
-            continue;
-        }
-        for (dx = -R; dx <= R; dx++) {
-            int32_t x = cx + dx;
-            uint8_t k = kernel_at(g, 8 * dx + 4 - qx, 8 * dy + 4 - qy);
-            uint8_t *f;
-            if (x < 0 || x >= g->width || k == 0) {
-                continue;
-            }
-            f = &g->field[(size_t)y * (size_t)g->width + (size_t)x];
-            if (*f < k) {
-                *f = k;
+    int32_t x0 = cx - R < 0 ? 0 : cx - R, x1 = cx + R >= g->width ? g->width - 1 : cx + R;
+    int32_t y0 = cy - R < 0 ? 0 : cy - R, y1 = cy + R >= g->height ? g->height - 1 : cy + R;
+    int32_t x, y;
+    for (y = y0; y <= y1; y++) {
+        int32_t ey = 8 * (y - cy) + 4 - qy;
+        uint8_t *row = &g->field[(size_t)y * (size_t)g->width];
+        ey *= ey;
+        for (x = x0; x <= x1; x++) {
+            int32_t ex = 8 * (x - cx) + 4 - qx, d2 = ex * ex + ey;
+            uint8_t k = d2 < FGS_GRID_KERNEL_TABLE ? g->kernel[d2] : 0;
+            if (row[x] < k) {
+                row[x] = k;
             }
         }
     }
@@ -261,9 +257,11 @@ static void field_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
     int8_t lx[(4 * R + 1) * (4 * R + 1)], ly[(4 * R + 1) * (4 * R + 1)];
     int32_t x, y, n = 0, i;
-    for (y = cy - 2 * R; y <= cy + 2 * R; y++) {
-        for (x = cx - 2 * R; x <= cx + 2 * R; x++) {
-            if (inside(g, x, y) && nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) >= FGS_GRID_OCC_MIN) {
+    int32_t x0 = cx - 2 * R < 0 ? 0 : cx - 2 * R, x1 = cx + 2 * R >= g->width ? g->width - 1 : cx + 2 * R;
+    int32_t y0 = cy - 2 * R < 0 ? 0 : cy - 2 * R, y1 = cy + 2 * R >= g->height ? g->height - 1 : cy + 2 * R;
+    for (y = y0; y <= y1; y++) {
+        for (x = x0; x <= x1; x++) {
+            if (nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) >= FGS_GRID_OCC_MIN) {
                 lx[n] = (int8_t)(x - cx);
                 ly[n] = (int8_t)(y - cy);
                 n++;
