@@ -238,20 +238,22 @@ def grid_bytes(w, h):
 
 
 def formula(target):
-    """sizeof(fgs_slam) = c0 + cB B + cP P + cE E + cN N + grid_bytes(L, L), fitted by compiling
+    """sizeof(fgs_slam) = c0 + cB B + cP P + cE E + cN N + cM M + grid_bytes(L, L), fitted by compiling
     with each capacity doubled; the loop map's share is checked, not fitted."""
     base = struct_sizes(target)
     d = {k: struct_sizes(target, [k + "=" + str(v)]) for k, v in
          (("FGS_MAX_BEAMS", 1442), ("FGS_GA_MAX_POP", 512), ("FGS_GRAPH_MAX_EDGES", 1024),
-          ("FGS_GRAPH_MAX_NODES", 4096), ("FGS_LOOP_MAP_CELLS", 512))}
+          ("FGS_GRAPH_MAX_NODES", 4096), ("FGS_LOOP_MAP_CELLS", 512), ("FGS_GA_MEMO", 2048))}
     c = {"B": (d["FGS_MAX_BEAMS"]["slam"] - base["slam"]) / 721.0,
          "P": (d["FGS_GA_MAX_POP"]["slam"] - base["slam"]) / 256.0,
          "E": (d["FGS_GRAPH_MAX_EDGES"]["slam"] - base["slam"]) / 512.0,
-         "N": (d["FGS_GRAPH_MAX_NODES"]["slam"] - base["slam"]) / 2048.0}
+         "N": (d["FGS_GRAPH_MAX_NODES"]["slam"] - base["slam"]) / 2048.0,
+         "M": (d["FGS_GA_MEMO"]["slam"] - base["slam"]) / 1024.0}
     loop_share = d["FGS_LOOP_MAP_CELLS"]["slam"] - base["slam"]
     if abs(loop_share - (grid_bytes(512, 512) - grid_bytes(256, 256))) > 64:
         raise SystemExit("size: the loop map does not cost grid_bytes(L, L): fix the formula")
-    c0 = base["slam"] - c["B"] * 721 - c["P"] * 256 - c["E"] * 512 - c["N"] * 2048 - grid_bytes(256, 256)
+    c0 = (base["slam"] - c["B"] * 721 - c["P"] * 256 - c["E"] * 512 - c["N"] * 2048 - c["M"] * 1024 -
+          grid_bytes(256, 256))
     kb = (d["FGS_MAX_BEAMS"]["keyframe"] - base["keyframe"]) / 721.0
     k0 = base["keyframe"] - kb * 721
     return base, c0, c, k0, kb
@@ -271,7 +273,7 @@ def main():
     ran, bad = 0, []
     formulas = []
     if a.mode == "size":
-        print("core (src/) per target at the default capacities (FGS_MAX_BEAMS 721, FGS_GA_MAX_POP 256), %s;"
+        print("core (src/) per target at the default capacities (FGS_MAX_BEAMS 721, FGS_GA_MAX_POP 256, FGS_GA_MEMO 1024), %s;"
               % a.opt)
         print("RAM: fgs_slam + fgs_slam_bytes_needed() of fgs_slam_config_default (1024 x 1024 cells, 1024 "
               "keyframes) + stack")
@@ -320,11 +322,12 @@ def main():
             depth, _ = deepest(out)
             print("%-17s %7d %6d %6d %9d %12d %7d %7.2f MiB" % (t, text, data, bss, base["slam"], base["keyframe"],
                                                               depth, (default_ram(base) + depth) / 1048576.0))
-            formulas.append("%-17s %d + %.0f B + %.0f P + %.0f E + %.0f N + G(L, L)  |  G(W, H) + K (%.0f + %.0f B) + 8"
-                            "  |  %d" % (t, c0, c["B"], c["P"], c["E"], c["N"], k0, kb + 2, depth))
+            formulas.append("%-17s %d + %.0f B + %.0f P + %.0f E + %.0f N + %.3f M + G(L, L)  |  G(W, H) + K (%.0f + %.0f B)"
+                            " + 8  |  %d" % (t, c0, c["B"], c["P"], c["E"], c["N"], c["M"], k0, kb + 2, depth))
     if formulas:
         print("RAM, bytes = sizeof(fgs_slam) | caller buffer (fgs_slam_bytes_needed) | stack of fgs_slam_update;")
-        print("B FGS_MAX_BEAMS, P FGS_GA_MAX_POP, E FGS_GRAPH_MAX_EDGES, N FGS_GRAPH_MAX_NODES, L FGS_LOOP_MAP_CELLS,")
+        print("B FGS_MAX_BEAMS, P FGS_GA_MAX_POP, E FGS_GRAPH_MAX_EDGES, N FGS_GRAPH_MAX_NODES, M FGS_GA_MEMO,")
+        print("L FGS_LOOP_MAP_CELLS,")
         print("W x H map cells, K keyframes, G(w, h) = ceil(w h / 2) + w h + 2 ceil(w/4) ceil(h/4) (a grid):")
         for f in formulas:
             print(f)

@@ -1,8 +1,6 @@
 /* Island GA over robot poses (thesis 3.4-3.5.2). */
 #include "fgslam/ga.h"
 
-#include <string.h>
-
 #if FGS_GA_MEMO < 0 || (FGS_GA_MEMO & (FGS_GA_MEMO - 1)) != 0
 #error "FGS_GA_MEMO must be 0 or a power of two"
 #endif
@@ -35,11 +33,15 @@ typedef struct ga_run {
 } ga_run;
 
 #if FGS_GA_MEMO > 0
-static uint32_t memo_slot(const fgs_pose *p)
+/* A pose's bits (no string.h in the core: a union, as C99 allows). */
+typedef union pose_bits {
+    fgs_pose pose;
+    uint32_t word[3];
+} pose_bits;
+
+static uint32_t memo_slot(const pose_bits *b)
 {
-    uint32_t h[3], m;
-    memcpy(h, p, sizeof h);
-    m = h[0] * 2654435761u ^ h[1] * 2246822519u ^ h[2] * 3266489917u;
+    uint32_t m = b->word[0] * 2654435761u ^ b->word[1] * 2246822519u ^ b->word[2] * 3266489917u;
     m ^= m >> 15;
     return m & (FGS_GA_MEMO - 1u);
 }
@@ -52,9 +54,16 @@ static int32_t eval(ga_run *r, fgs_pose *p)
     p->theta = fgs_angle_wrap(p->theta);
 #if FGS_GA_MEMO > 0
     if (r->ws != NULL) {
-        uint32_t k = memo_slot(p), bit = 1u << (k & 31u);
-        fgs_ga_chromosome *m = &r->ws->memo[k];
-        if ((r->ws->memo_used[k >> 5] & bit) != 0 && memcmp(&m->pose, p, sizeof *p) == 0) {
+        pose_bits b, seen;
+        uint32_t k, bit;
+        fgs_ga_chromosome *m;
+        b.pose = *p;
+        k = memo_slot(&b);
+        bit = 1u << (k & 31u);
+        m = &r->ws->memo[k];
+        seen.pose = m->pose;
+        if ((r->ws->memo_used[k >> 5] & bit) != 0 && seen.word[0] == b.word[0] && seen.word[1] == b.word[1] &&
+            seen.word[2] == b.word[2]) {
             r->repeats++;
             return m->fitness;
         }
@@ -347,7 +356,9 @@ fgs_result fgs_ga_run(const fgs_ga_config *cfg, fgs_ga_workspace *ws, const fgs_
     r.evals = 0;
     r.repeats = 0;
 #if FGS_GA_MEMO > 0
-    memset(ws->memo_used, 0, sizeof ws->memo_used);
+    for (i = 0; i < sizeof ws->memo_used / sizeof ws->memo_used[0]; i++) {
+        ws->memo_used[i] = 0;
+    }
 #endif
     for (i = 0; i < count; i++) {
         ws->pop[i].pose = initial[i];
