@@ -7,7 +7,7 @@
  *   fgs_slam_config cfg; fgs_slam_config_default(&cfg);
  *   cfg.map_width = cfg.map_height = 2048;
  *   static uint8_t mem[...];   // >= fgs_slam_bytes_needed(&cfg)
- *   static fgs_slam slam;      // ~ 300 KiB of work state: make it static
+ *   static fgs_slam slam;      // ~ 250 KiB of work state: make it static
  *   fgs_slam_init(&slam, &cfg, mem, sizeof mem);
  *   for each scan: fgs_slam_update(&slam, &odometry_pose, &scan, &pose);
  *   fgs_slam_map(&slam) is the occupancy grid.
