@@ -350,6 +350,11 @@ fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_f
                 for (i = 0; i < f->count; i++) {
                     fgs_real wx = rx[i] + tx, wy = ry[i] + ty;
                     int32_t cx, cy;
+                    if ((i & 3u) == 3u && n == capacity &&
+                        v + 255 * (int32_t)(f->count - i) <= best_fitness[capacity - 1]) {
+                        v = -1; /* cannot beat the last kept basin: keep_best would drop it */
+                        break;
+                    }
                     if (wx < 0 || wy < 0) continue;
                     cx = TRUNC(wx);
                     cy = TRUNC(wy);
@@ -357,7 +362,9 @@ fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_f
                         v += f->field[(size_t)cy * (size_t)f->field_width + (size_t)cx];
                     }
                 }
-                keep_best(cfg, &p, v, best, best_fitness, capacity, &n);
+                if (v >= 0) {
+                    keep_best(cfg, &p, v, best, best_fitness, capacity, &n);
+                }
             }
         }
     }
