@@ -249,44 +249,44 @@ static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t
     }
 }
 
-/* A cell stopped being occupied: recompute the field where it reached. The
- * occupied cells within 2R are listed once, then each field cell takes the
- * best kernel of those within R of it (the same maximum as searching its
- * own (2R + 1)^2 neighbourhood, at a fraction of the nibble reads). */
+/* A cell stopped being occupied: recompute the field where it reached.
+ * Each occupied cell within 2R raises the (2R + 1)^2 cells around the freed
+ * one that it reaches: the same maximum as searching every field cell's own
+ * neighbourhood, with each occupied cell read once. */
 static void field_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
-    int8_t lx[(4 * R + 1) * (4 * R + 1)], ly[(4 * R + 1) * (4 * R + 1)];
-    int32_t x, y, n = 0, i;
+    uint8_t best[KW][KW] = {{0}};
+    int32_t x, y, tx, ty;
     int32_t x0 = cx - 2 * R < 0 ? 0 : cx - 2 * R, x1 = cx + 2 * R >= g->width ? g->width - 1 : cx + 2 * R;
     int32_t y0 = cy - 2 * R < 0 ? 0 : cy - 2 * R, y1 = cy + 2 * R >= g->height ? g->height - 1 : cy + 2 * R;
     for (y = y0; y <= y1; y++) {
+        int32_t ty0 = (y > cy ? y : cy) - R, ty1 = (y < cy ? y : cy) + R; /* targets within R of both */
         for (x = x0; x <= x1; x++) {
-            if (nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) >= FGS_GRID_OCC_MIN) {
-                lx[n] = (int8_t)(x - cx);
-                ly[n] = (int8_t)(y - cy);
-                n++;
-            }
-        }
-    }
-    for (y = cy - R; y <= cy + R; y++) {
-        if (y < 0 || y >= g->height) {
-            continue;
-        }
-        for (x = cx - R; x <= cx + R; x++) {
-            uint8_t best = 0;
-            if (x < 0 || x >= g->width) {
+            int32_t tx0, tx1;
+            if (nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) < FGS_GRID_OCC_MIN) {
                 continue;
             }
-            for (i = 0; i < n; i++) {
-                int32_t dx = cx + lx[i] - x, dy = cy + ly[i] - y;
-                if (dx >= -R && dx <= R && dy >= -R && dy <= R) {
-                    uint8_t k = kernel_at(g, 8 * dx, 8 * dy);
-                    if (k > best) {
-                        best = k;
+            tx0 = (x > cx ? x : cx) - R;
+            tx1 = (x < cx ? x : cx) + R;
+            for (ty = ty0; ty <= ty1; ty++) {
+                for (tx = tx0; tx <= tx1; tx++) {
+                    uint8_t k = kernel_at(g, 8 * (x - tx), 8 * (y - ty));
+                    uint8_t *b = &best[ty - cy + R][tx - cx + R];
+                    if (k > *b) {
+                        *b = k;
                     }
                 }
             }
-            g->field[(size_t)y * (size_t)g->width + (size_t)x] = best;
+        }
+    }
+    for (ty = cy - R; ty <= cy + R; ty++) {
+        if (ty < 0 || ty >= g->height) {
+            continue;
+        }
+        for (tx = cx - R; tx <= cx + R; tx++) {
+            if (tx >= 0 && tx < g->width) {
+                g->field[(size_t)ty * (size_t)g->width + (size_t)tx] = best[ty - cy + R][tx - cx + R];
+            }
         }
     }
 }
@@ -320,30 +320,30 @@ static void coarse_stamp(fgs_grid *g, int32_t cx, int32_t cy)
 /* As field_recompute, on the coarse field. */
 static void coarse_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
-    int8_t lx[(4 * R + 1) * (4 * R + 1)], ly[(4 * R + 1) * (4 * R + 1)];
-    int32_t x, y, n = 0, i, cw = g->coarse_width, ch = g->coarse_height;
-    for (y = cy - 2 * R; y <= cy + 2 * R; y++) {
-        for (x = cx - 2 * R; x <= cx + 2 * R; x++) {
-            if (x >= 0 && y >= 0 && x < cw && y < ch && g->coarse_count[(size_t)y * (size_t)cw + (size_t)x] != 0) {
-                lx[n] = (int8_t)(x - cx);
-                ly[n] = (int8_t)(y - cy);
-                n++;
+    uint8_t best[KW][KW] = {{0}};
+    int32_t x, y, tx, ty, cw = g->coarse_width, ch = g->coarse_height;
+    int32_t x0 = cx - 2 * R < 0 ? 0 : cx - 2 * R, x1 = cx + 2 * R >= cw ? cw - 1 : cx + 2 * R;
+    int32_t y0 = cy - 2 * R < 0 ? 0 : cy - 2 * R, y1 = cy + 2 * R >= ch ? ch - 1 : cy + 2 * R;
+    for (y = y0; y <= y1; y++) {
+        int32_t ty0 = (y > cy ? y : cy) - R, ty1 = (y < cy ? y : cy) + R;
+        for (x = x0; x <= x1; x++) {
+            int32_t tx0, tx1;
+            if (g->coarse_count[(size_t)y * (size_t)cw + (size_t)x] == 0) continue;
+            tx0 = (x > cx ? x : cx) - R;
+            tx1 = (x < cx ? x : cx) + R;
+            for (ty = ty0; ty <= ty1; ty++) {
+                for (tx = tx0; tx <= tx1; tx++) {
+                    uint8_t k = kernel_at(g, 8 * (x - tx), 8 * (y - ty));
+                    uint8_t *b = &best[ty - cy + R][tx - cx + R];
+                    if (k > *b) *b = k;
+                }
             }
         }
     }
-    for (y = cy - R; y <= cy + R; y++) {
-        if (y < 0 || y >= ch) continue;
-        for (x = cx - R; x <= cx + R; x++) {
-            uint8_t best = 0;
-            if (x < 0 || x >= cw) continue;
-            for (i = 0; i < n; i++) {
-                int32_t dx = cx + lx[i] - x, dy = cy + ly[i] - y;
-                if (dx >= -R && dx <= R && dy >= -R && dy <= R) {
-                    uint8_t k = kernel_at(g, 8 * dx, 8 * dy);
-                    if (k > best) best = k;
-                }
-            }
-            g->coarse_field[(size_t)y * (size_t)cw + (size_t)x] = best;
+    for (ty = cy - R; ty <= cy + R; ty++) {
+        if (ty < 0 || ty >= ch) continue;
+        for (tx = cx - R; tx <= cx + R; tx++) {
+            if (tx >= 0 && tx < cw) g->coarse_field[(size_t)ty * (size_t)cw + (size_t)tx] = best[ty - cy + R][tx - cx + R];
         }
     }
 }
