@@ -38,6 +38,7 @@ typedef union pose_bits {
     fgs_pose pose;
     uint32_t word[3];
 } pose_bits;
+typedef char pose_bits_cover_the_pose[sizeof(fgs_pose) == sizeof(uint32_t[3]) ? 1 : -1];
 
 static uint32_t memo_slot(const pose_bits *b)
 {

@@ -249,6 +249,40 @@ static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t
     }
 }
 
+/* The (2R + 1)^2 field cells around (cx, cy) that occupied cell (x, y)
+ * reaches take its kernel where it beats what they hold. */
+static void raise_reached(const fgs_grid *g, uint8_t best[KW][KW], int32_t x, int32_t y, int32_t cx, int32_t cy)
+{
+    int32_t ty0 = (y > cy ? y : cy) - R, ty1 = (y < cy ? y : cy) + R; /* within R of both */
+    int32_t tx0 = (x > cx ? x : cx) - R, tx1 = (x < cx ? x : cx) + R;
+    int32_t tx, ty;
+    for (ty = ty0; ty <= ty1; ty++) {
+        for (tx = tx0; tx <= tx1; tx++) {
+            uint8_t k = kernel_at(g, 8 * (x - tx), 8 * (y - ty));
+            uint8_t *b = &best[ty - cy + R][tx - cx + R];
+            if (k > *b) {
+                *b = k;
+            }
+        }
+    }
+}
+
+/* Writes best[][] to the cells around (cx, cy) of a w x h field. */
+static void store_reached(uint8_t *field, int32_t w, int32_t h, const uint8_t best[KW][KW], int32_t cx, int32_t cy)
+{
+    int32_t tx, ty;
+    for (ty = cy - R; ty <= cy + R; ty++) {
+        if (ty < 0 || ty >= h) {
+            continue;
+        }
+        for (tx = cx - R; tx <= cx + R; tx++) {
+            if (tx >= 0 && tx < w) {
+                field[(size_t)ty * (size_t)w + (size_t)tx] = best[ty - cy + R][tx - cx + R];
+            }
+        }
+    }
+}
+
 /* A cell stopped being occupied: recompute the field where it reached.
  * Each occupied cell within 2R raises the (2R + 1)^2 cells around the freed
  * one that it reaches: the same maximum as searching every field cell's own
@@ -256,39 +290,17 @@ static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t
 static void field_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
     uint8_t best[KW][KW] = {{0}};
-    int32_t x, y, tx, ty;
+    int32_t x, y;
     int32_t x0 = cx - 2 * R < 0 ? 0 : cx - 2 * R, x1 = cx + 2 * R >= g->width ? g->width - 1 : cx + 2 * R;
     int32_t y0 = cy - 2 * R < 0 ? 0 : cy - 2 * R, y1 = cy + 2 * R >= g->height ? g->height - 1 : cy + 2 * R;
     for (y = y0; y <= y1; y++) {
-        int32_t ty0 = (y > cy ? y : cy) - R, ty1 = (y < cy ? y : cy) + R; /* targets within R of both */
         for (x = x0; x <= x1; x++) {
-            int32_t tx0, tx1;
-            if (nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) < FGS_GRID_OCC_MIN) {
-                continue;
-            }
-            tx0 = (x > cx ? x : cx) - R;
-            tx1 = (x < cx ? x : cx) + R;
-            for (ty = ty0; ty <= ty1; ty++) {
-                for (tx = tx0; tx <= tx1; tx++) {
-                    uint8_t k = kernel_at(g, 8 * (x - tx), 8 * (y - ty));
-                    uint8_t *b = &best[ty - cy + R][tx - cx + R];
-                    if (k > *b) {
-                        *b = k;
-                    }
-                }
+            if (nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) >= FGS_GRID_OCC_MIN) {
+                raise_reached(g, best, x, y, cx, cy);
             }
         }
     }
-    for (ty = cy - R; ty <= cy + R; ty++) {
-        if (ty < 0 || ty >= g->height) {
-            continue;
-        }
-        for (tx = cx - R; tx <= cx + R; tx++) {
-            if (tx >= 0 && tx < g->width) {
-                g->field[(size_t)ty * (size_t)g->width + (size_t)tx] = best[ty - cy + R][tx - cx + R];
-            }
-        }
-    }
+    store_reached(g->field, g->width, g->height, (const uint8_t(*)[KW])best, cx, cy);
 }
 
 static void seen(fgs_grid *g, int32_t ix, int32_t iy)
@@ -321,31 +333,17 @@ static void coarse_stamp(fgs_grid *g, int32_t cx, int32_t cy)
 static void coarse_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
     uint8_t best[KW][KW] = {{0}};
-    int32_t x, y, tx, ty, cw = g->coarse_width, ch = g->coarse_height;
+    int32_t x, y, cw = g->coarse_width, ch = g->coarse_height;
     int32_t x0 = cx - 2 * R < 0 ? 0 : cx - 2 * R, x1 = cx + 2 * R >= cw ? cw - 1 : cx + 2 * R;
     int32_t y0 = cy - 2 * R < 0 ? 0 : cy - 2 * R, y1 = cy + 2 * R >= ch ? ch - 1 : cy + 2 * R;
     for (y = y0; y <= y1; y++) {
-        int32_t ty0 = (y > cy ? y : cy) - R, ty1 = (y < cy ? y : cy) + R;
         for (x = x0; x <= x1; x++) {
-            int32_t tx0, tx1;
-            if (g->coarse_count[(size_t)y * (size_t)cw + (size_t)x] == 0) continue;
-            tx0 = (x > cx ? x : cx) - R;
-            tx1 = (x < cx ? x : cx) + R;
-            for (ty = ty0; ty <= ty1; ty++) {
-                for (tx = tx0; tx <= tx1; tx++) {
-                    uint8_t k = kernel_at(g, 8 * (x - tx), 8 * (y - ty));
-                    uint8_t *b = &best[ty - cy + R][tx - cx + R];
-                    if (k > *b) *b = k;
-                }
+            if (g->coarse_count[(size_t)y * (size_t)cw + (size_t)x] != 0) {
+                raise_reached(g, best, x, y, cx, cy);
             }
         }
     }
-    for (ty = cy - R; ty <= cy + R; ty++) {
-        if (ty < 0 || ty >= ch) continue;
-        for (tx = cx - R; tx <= cx + R; tx++) {
-            if (tx >= 0 && tx < cw) g->coarse_field[(size_t)ty * (size_t)cw + (size_t)tx] = best[ty - cy + R][tx - cx + R];
-        }
-    }
+    store_reached(g->coarse_field, cw, ch, (const uint8_t(*)[KW])best, cx, cy);
 }
 
 /* Writes v and keeps field and occupied count consistent; no bbox update. */
