@@ -276,6 +276,41 @@ static void test_ray_update_marks_free_path_and_hit_end(void **state)
     assert_int_equal(g.seen_max_x, 52);
 }
 
+/* An end point off its cell's centre, two cells from the map's edge: the
+ * field is the larger of the centred stamp (the cell became occupied) and
+ * the one at the end point's eighth, clipped at the edge, zero elsewhere. */
+static void test_end_point_stamp_is_sub_cell_and_clipped(void **state)
+{
+    fgs_grid g;
+    fgs_pose p = {FGS_R(0.025), FGS_R(0.040625), 0}; /* laser at cell (32.5, 24.8125): eighth 6.5 */
+    int32_t x, y;
+    (void)state;
+    make(&g);
+    assert_int_equal(fgs_scan_init(&scan, 1, 0, FGS_R(0.01), FGS_R(30)), FGS_OK);
+    assert_int_equal(fgs_scan_set_range_mm(&scan, 0, 1491, NULL), FGS_OK); /* end at (62.32, 24.81) */
+    assert_int_equal(fgs_grid_add_scan(&g, &p, &scan, NULL), FGS_OK);
+    assert_int_equal(fgs_grid_state(&g, 62, 24), FGS_CELL_OCCUPIED);
+    for (y = 0; y < H; y++) {
+        for (x = 0; x < W; x++) {
+            int32_t dx = x - 62, dy = y - 24, c2 = 64 * (dx * dx + dy * dy);
+            int32_t ex = 8 * dx + 4 - 2, ey = 8 * dy + 4 - 6, q2 = ex * ex + ey * ey; /* eighth (2, 6) */
+            uint8_t want = 0;
+            if (dx >= -FGS_GRID_FIELD_RADIUS && dx <= FGS_GRID_FIELD_RADIUS && dy >= -FGS_GRID_FIELD_RADIUS &&
+                dy <= FGS_GRID_FIELD_RADIUS) {
+                uint8_t kc = c2 < FGS_GRID_KERNEL_TABLE ? g.kernel[c2] : 0;
+                uint8_t kq = q2 < FGS_GRID_KERNEL_TABLE ? g.kernel[q2] : 0;
+                want = kc > kq ? kc : kq;
+            }
+            if (fgs_grid_field(&g, x, y) != want) {
+                fail_msg("field (%d, %d) = %u, expected %u", (int)x, (int)y, (unsigned)fgs_grid_field(&g, x, y),
+                         (unsigned)want);
+            }
+        }
+    }
+    assert_true(fgs_grid_field(&g, 61, 25) > fgs_grid_field(&g, 63, 23)); /* nearer the eighth (2, 6) */
+    guards_intact();
+}
+
 static void test_beams_leaving_the_map_are_clipped_and_counted(void **state)
 {
     fgs_grid g;
@@ -352,6 +387,7 @@ int main(void)
         cmocka_unit_test(test_bytes_needed_is_one_and_a_half_per_cell_plus_coarse),
         cmocka_unit_test(test_coarse_field_follows_occupied_blocks),
         cmocka_unit_test(test_fields_match_a_recomputation_after_clears),
+        cmocka_unit_test(test_end_point_stamp_is_sub_cell_and_clipped),
         cmocka_unit_test(test_init_rejects_short_buffer_and_bad_args),
         cmocka_unit_test(test_nibbles_round_trip_without_crosstalk),
         cmocka_unit_test(test_outside_reads_zero_and_writes_are_refused),
