@@ -336,7 +336,7 @@ fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_f
             for (ix = -steps; ix <= steps; ix++) {
                 fgs_pose p;
                 fgs_real tx, ty;
-                int32_t v = 0;
+                int32_t v = 0, to_beat;
                 p.x = center->x + FGS_MUL(FGS_I(ix), cfg->step_m);
                 p.y = center->y + FGS_MUL(FGS_I(iy), cfg->step_m);
                 p.theta = a;
@@ -347,11 +347,12 @@ fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_f
                 /* nearest cell, no interpolation: the lattice is as coarse as the plane */
                 tx = fgs_grid_cell_coord(p.x, f->grid->origin_x, inv_res);
                 ty = fgs_grid_cell_coord(p.y, f->grid->origin_y, inv_res);
+                /* a full list drops a pose that cannot beat its last entry */
+                to_beat = n == capacity ? best_fitness[capacity - 1] : -1;
                 for (i = 0; i < f->count; i++) {
                     fgs_real wx = rx[i] + tx, wy = ry[i] + ty;
                     int32_t cx, cy;
-                    if ((i & 3u) == 3u && n == capacity &&
-                        v + 255 * (int32_t)(f->count - i) <= best_fitness[capacity - 1]) {
+                    if ((i & 3u) == 3u && v + 255 * (int32_t)(f->count - i) <= to_beat) {
                         v = -1; /* cannot beat the last kept basin: keep_best would drop it */
                         break;
                     }

@@ -232,16 +232,13 @@ uint8_t fgs_grid_field(const fgs_grid *g, int32_t ix, int32_t iy)
 /* Raise the field around an end point at eighth (qx, qy) of cell (cx, cy). */
 static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t qy)
 {
-    int32_t x0 = cx - R < 0 ? 0 : cx - R, x1 = cx + R >= g->width ? g->width - 1 : cx + R;
-    int32_t y0 = cy - R < 0 ? 0 : cy - R, y1 = cy + R >= g->height ? g->height - 1 : cy + R;
+    int32_t x0 = clamp_cell(cx - R, g->width), x1 = clamp_cell(cx + R, g->width);
+    int32_t y0 = clamp_cell(cy - R, g->height), y1 = clamp_cell(cy + R, g->height);
     int32_t x, y;
     for (y = y0; y <= y1; y++) {
-        int32_t ey = 8 * (y - cy) + 4 - qy;
         uint8_t *row = &g->field[(size_t)y * (size_t)g->width];
-        ey *= ey;
         for (x = x0; x <= x1; x++) {
-            int32_t ex = 8 * (x - cx) + 4 - qx, d2 = ex * ex + ey;
-            uint8_t k = d2 < FGS_GRID_KERNEL_TABLE ? g->kernel[d2] : 0;
+            uint8_t k = kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy);
             if (row[x] < k) {
                 row[x] = k;
             }
@@ -291,8 +288,8 @@ static void field_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
     uint8_t best[KW][KW] = {{0}};
     int32_t x, y;
-    int32_t x0 = cx - 2 * R < 0 ? 0 : cx - 2 * R, x1 = cx + 2 * R >= g->width ? g->width - 1 : cx + 2 * R;
-    int32_t y0 = cy - 2 * R < 0 ? 0 : cy - 2 * R, y1 = cy + 2 * R >= g->height ? g->height - 1 : cy + 2 * R;
+    int32_t x0 = clamp_cell(cx - 2 * R, g->width), x1 = clamp_cell(cx + 2 * R, g->width);
+    int32_t y0 = clamp_cell(cy - 2 * R, g->height), y1 = clamp_cell(cy + 2 * R, g->height);
     for (y = y0; y <= y1; y++) {
         for (x = x0; x <= x1; x++) {
             if (nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) >= FGS_GRID_OCC_MIN) {
@@ -334,8 +331,8 @@ static void coarse_recompute(fgs_grid *g, int32_t cx, int32_t cy)
 {
     uint8_t best[KW][KW] = {{0}};
     int32_t x, y, cw = g->coarse_width, ch = g->coarse_height;
-    int32_t x0 = cx - 2 * R < 0 ? 0 : cx - 2 * R, x1 = cx + 2 * R >= cw ? cw - 1 : cx + 2 * R;
-    int32_t y0 = cy - 2 * R < 0 ? 0 : cy - 2 * R, y1 = cy + 2 * R >= ch ? ch - 1 : cy + 2 * R;
+    int32_t x0 = clamp_cell(cx - 2 * R, cw), x1 = clamp_cell(cx + 2 * R, cw);
+    int32_t y0 = clamp_cell(cy - 2 * R, ch), y1 = clamp_cell(cy + 2 * R, ch);
     for (y = y0; y <= y1; y++) {
         for (x = x0; x <= x1; x++) {
             if (g->coarse_count[(size_t)y * (size_t)cw + (size_t)x] != 0) {

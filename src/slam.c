@@ -256,6 +256,7 @@ static bool near_last(const fgs_slam *s, const fgs_pose *p) { return turn_abs(s,
 static void add_work(fgs_ga_result *to, const fgs_ga_result *from)
 {
     to->evaluations += from->evaluations;
+    to->repeats += from->repeats;
     to->generations = (uint16_t)(to->generations + from->generations);
 }
 
