@@ -269,18 +269,6 @@ static void store_nodes(fgs_slam *s)
     fgs_pose_compose(&n->pose[n->count - 1], &rel, &s->pose);
 }
 
-static void start_rebuild(fgs_slam *s)
-{
-    fgs_slam_loop *L = &s->loop;
-    const fgs_keyframe *newest = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1));
-    fgs_grid_clear(&s->grid);
-    L->rebuild_top_id = newest->id;
-    L->rebuild_last_id = newest->id;
-    L->rebuild_pass = 0;
-    L->rebuild_center = s->pose;
-    L->phase = FGS_LOOP_REBUILD;
-}
-
 /* Re-adds up to `budget` keyframes: first those near the robot (where the
  * next scans are matched), then the rest, newest first in each pass.
  * Returns true when done. */
@@ -315,6 +303,21 @@ static bool rebuild_slice(fgs_slam *s, uint32_t budget)
         L->rebuild_last_id = L->rebuild_last_id == 0 ? UINT32_MAX : L->rebuild_last_id - 1;
     }
     return false;
+}
+
+/* Clears the grid and re-adds the first slice at once: the next scan is
+ * matched against the keyframes around the robot, never an empty map. */
+static void start_rebuild(fgs_slam *s)
+{
+    fgs_slam_loop *L = &s->loop;
+    const fgs_keyframe *newest = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1));
+    fgs_grid_clear(&s->grid);
+    L->rebuild_top_id = newest->id;
+    L->rebuild_last_id = newest->id;
+    L->rebuild_pass = 0;
+    L->rebuild_center = s->pose;
+    L->phase = FGS_LOOP_REBUILD;
+    rebuild_slice(s, s->cfg.loop.rebuild_per_step);
 }
 
 /* The thesis' backward correction of one loop node: a GA from the node's

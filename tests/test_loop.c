@@ -22,6 +22,7 @@ static fgs_pose est[MAX_STEPS];
 static int steps;
 static uint32_t accepted_match[16]; /* matched keyframe of each accepted loop this run */
 static int accepted_n;
+static int blind; /* scans after the first registered with a match of 0 (an empty map) */
 static double range_m = 25;
 static uint32_t run_seed = 1;
 
@@ -29,7 +30,7 @@ static uint32_t run_seed = 1;
  * draw of the GA (a loop accepted at one seed is missed at another). */
 typedef struct outcome {
     double mean_m, mean_deg, worst_m, worst_deg;
-    unsigned accepted;
+    unsigned accepted, corrections, blind;
     bool inner, outer; /* figure eight: a loop accepted against the first pass of the shared corridor / the start */
 } outcome;
 
@@ -72,6 +73,7 @@ static void start(bool loops)
     cfg.keyframes = MAX_STEPS;
     cfg.seed = run_seed;
     accepted_n = 0;
+    blind = 0;
     cfg.loop.enabled = loops && getenv("FGS_TEST_NO_LOOPS") == NULL; /* diagnostics: the same walk without */
     cfg.loop.min_path_m = FGS_R(10.0);
     cfg.fitness_beams = 45; /* a weaker registration: it drifts, the loop must fix it */
@@ -110,6 +112,10 @@ static void move(walker *w, double ds, double dth)
     synth_scan(&world, w->tx, w->ty, w->tt, 181, range_m, 0.03, (uint32_t)steps + 1, &scan);
     scan.stamp_us = (int64_t)(steps + 1) * 1000000;
     assert_int_equal(fgs_slam_update(&slam, &odom, &scan, NULL), FGS_OK);
+    if (steps > 0 && fgs_slam_last_step(&slam)->match == 0) {
+        blind++; /* every synthetic scan sees walls the map holds */
+        if (getenv("FGS_TEST_VERBOSE")) print_message("blind scan %d, phase %d\n", steps, (int)slam.loop.phase);
+    }
     e = loopdiag_event(&slam);
     if (e != NULL && e->verdict == FGS_LOOP_ACCEPTED && accepted_n < 16) {
         accepted_match[accepted_n++] = e->matched_id;
@@ -235,6 +241,8 @@ static void finish_run(const char *name, outcome *o)
     o->mean_m = mean_m;
     o->mean_deg = mean_deg;
     o->accepted = (unsigned)slam.loop.stats.accepted;
+    o->corrections = (unsigned)slam.loop.stats.corrections;
+    o->blind = (unsigned)blind;
     print_message("%s, seed %u: %d revisit pairs, mean %.3f m %.2f deg, worst %.3f m %.2f deg; loops accepted %u, "
                   "corrections %u\n",
                   name, (unsigned)run_seed, pairs, mean_m, mean_deg, o->worst_m, o->worst_deg, o->accepted,
@@ -255,13 +263,19 @@ static void square_run(outcome *o)
 static void test_square_loop_closes(void **state)
 {
     outcome o[SEEDS];
+    unsigned corrections = 0;
     int i;
     (void)state;
     for (i = 0; i < SEEDS; i++) {
         run_seed = loopdiag_first_seed() + (uint32_t)i;
         square_run(&o[i]);
         assert_true(o[i].accepted >= 1); /* every run finds the loop */
+        corrections += o[i].corrections;
+        /* a correction clears the map to rebuild it: the scan after must
+         * still find the keyframes around it there */
+        assert_int_equal(o[i].blind, 0);
     }
+    assert_true(corrections >= 1); /* the check above saw a rebuild */
     /* without loop closure (FGS_TEST_NO_LOOPS=1), over seeds 1-30: mean
      * 0.069-0.49 m (median 0.165), worst 1.3-3.8 deg (median 2.4) */
     assert_true(median(o, MEAN_M) < 0.06);
