@@ -100,7 +100,7 @@ PORTLIB   := $(BUILD)/libfgslam-port.a
 TOOLLIB   := $(BUILD)/libfgstools.a
 HOSTLIBS  := $(TOOLLIB) $(PORTLIB) $(LIB)
 
-.PHONY: all lib tools tests test bench demo install clean size stack check-core
+.PHONY: all lib tools tests test bench bench-spread demo install clean size stack check-core
 .SECONDARY:
 all: lib tools
 
@@ -162,6 +162,9 @@ fuzz:
 
 bench: all
 	@BUILD=$(BUILD) sh bench/bench.sh
+
+bench-spread: all
+	@BUILD=$(BUILD) sh bench/spread.sh
 
 demo: all
 	@BUILD=$(BUILD) sh tools/demo.sh

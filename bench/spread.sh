@@ -1,0 +1,44 @@
+#!/bin/sh
+# make bench-spread: what one build does over many draws. Every shared log at
+# every level, data seeds 1..SPREAD_DATA (mkodo's odometry noise, default 10)
+# times the GA seeds in SPREAD_GA ("d" = the library's default seed; default
+# "d 101 202"): 270 replays by default, two at a time (SPREAD_JOBS). Writes
+# one row per replay to $work/runs.txt and prints bench/spread.py's summary.
+# Compare builds with: python3 bench/spread.py A/runs.txt B/runs.txt
+# A single run.py row is one draw of a chaotic process; see docs/loops.md.
+set -eu
+cd "$(dirname "$0")/.."
+shared=../shared/bench
+build=${BUILD:-build}
+replay=$build/bin/fgslam-replay
+work=${SPREAD_WORK:-$build/spread}
+logs=${SPREAD_WORK_LOGS:-$work/logs}
+data=${SPREAD_DATA:-10}
+ga=${SPREAD_GA:-d 101 202}
+jobs=${SPREAD_JOBS:-2}
+mkdir -p "$work" "$logs"
+for f in ../shared/data/carmen/*-corrected.log.gz; do
+    name=$(basename "$f" .log.gz)
+    for level in mild moderate severe; do
+        s=1
+        while [ "$s" -le "$data" ]; do
+            out="$logs/$name-$level-$s.log"
+            [ -f "$out" ] || python3 "$shared/mkodo.py" "$f" "$level" "$s" "$out" "$logs/$name.tum" >/dev/null
+            s=$((s + 1))
+        done
+    done
+done
+for g in $ga; do
+    for f in "$logs"/*-corrected-*-*.log; do
+        echo "$f $g"
+    done
+done | xargs -P "$jobs" -L 1 sh -c '
+    f=$0; g=$1; base=$(basename "$f" .log); name=${base%-*-*}; rest=${base#"$name"-}
+    level=${rest%-*}; seed=${rest#*-}; d='"$work"'/$base-$g
+    mkdir -p "$d"
+    if [ "$g" = d ]; then set -- ; else set -- --seed "$g"; fi
+    '"$replay"' "$f" -o "$d" --quiet "$@" >/dev/null 2>"$d/err" || true
+    r=$(python3 '"$shared"'/evalrel.py '"$logs"'/$name.tum "$d/trajectory.tum" 2>/dev/null | tail -1)
+    echo "${name%-corrected} $level $seed $g $r" >"$d/row"'
+cat "$work"/*/row | awk 'NF >= 17 { print $1, $2, $3, $4, $8, $10, $13, $15, $18 }' | sort >"$work/runs.txt"
+python3 bench/spread.py "$work/runs.txt"
