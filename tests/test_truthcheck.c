@@ -1,5 +1,6 @@
 /* fgslam-truthcheck: a log whose logged poses agree with its scans passes;
- * one pose turned 10 deg is the one scan listed. */
+ * one pose turned 10 deg is the one scan listed; the scans fit their poses
+ * best at the logged scale. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -59,8 +60,8 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-/* Runs the tool on the log; returns its output (static). */
-static const char *check(int bad)
+/* Runs the tool on the log with extra options; returns its output (static). */
+static const char *check_with(int bad, const char *opts)
 {
     static char out[4096];
     char log[96], cmd[512];
@@ -68,7 +69,7 @@ static const char *check(int bad)
     size_t n;
     snprintf(log, sizeof log, "%s/walk.log", dir);
     write_log(log, bad);
-    snprintf(cmd, sizeof cmd, "%s/fgslam-truthcheck %s 2>&1", bin_dir(), log); /* a cross build's bin dir wraps its emulator */
+    snprintf(cmd, sizeof cmd, "%s/fgslam-truthcheck %s %s 2>&1", bin_dir(), log, opts); /* a cross build's bin dir wraps its emulator */
     p = popen(cmd, "r");
     assert_non_null(p);
     n = fread(out, 1, sizeof out - 1, p);
@@ -76,6 +77,28 @@ static const char *check(int bad)
     assert_int_equal(pclose(p), 0);
     print_message("%s", out);
     return out;
+}
+
+static const char *check(int bad) { return check_with(bad, ""); }
+
+static double mean_fitness(const char *scale)
+{
+    char opts[32];
+    const char *at;
+    snprintf(opts, sizeof opts, "--scale %s", scale);
+    at = strstr(check_with(-1, opts), "mean fitness ");
+    assert_non_null(at);
+    return atof(at + strlen("mean fitness "));
+}
+
+static void test_scans_fit_best_at_the_logged_scale(void **state)
+{
+    double at1;
+    (void)state;
+    at1 = mean_fitness("1.0");
+    assert_true(at1 > 0);
+    assert_true(mean_fitness("0.95") < at1);
+    assert_true(mean_fitness("1.05") < at1);
 }
 
 static void test_consistent_poses_pass(void **state)
@@ -98,6 +121,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_consistent_poses_pass),
         cmocka_unit_test(test_a_pose_turned_10_deg_is_listed),
+        cmocka_unit_test(test_scans_fit_best_at_the_logged_scale),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -1,7 +1,7 @@
 /*
  * fgslam-truthcheck: does a log's own pose history agree with its scans?
  *
- *   fgslam-truthcheck LOG [--degrees D] [--quiet]
+ *   fgslam-truthcheck LOG [--degrees D] [--scale S] [--quiet]
  *
  * For "corrected" logs whose poses serve as ground truth: every scan k is
  * scored against the map built from scans 0..k-1 at their logged poses, at
@@ -11,7 +11,10 @@
  * +0.1) is listed: its logged pose disagrees with the poses before it, and an
  * evaluation against it measures the truth's error as well as the
  * estimate's. Prints one line per flagged scan (index, matches, offset) and a
- * summary. Exit codes: 0 ok (flagged or not), 1 usage, 2 input error.
+ * summary with the mean match and fitness at the logged poses. --scale S
+ * multiplies every logged position first (about the log's origin): how well
+ * the scans fit a truth S times larger, a check of the truth's own scale.
+ * Exit codes: 0 ok (flagged or not), 1 usage, 2 input error.
  */
 #include <math.h>
 #include <stdio.h>
@@ -35,18 +38,19 @@ typedef struct entry {
 static fgs_grid grid;
 static fgs_fitness fit;
 
-static void usage(FILE *f) { fprintf(f, "usage: fgslam-truthcheck LOG [--degrees D] [--quiet]\n"); }
+static void usage(FILE *f) { fprintf(f, "usage: fgslam-truthcheck LOG [--degrees D] [--scale S] [--quiet]\n"); }
 
 int main(int argc, char **argv)
 {
     const char *path = NULL;
-    double degrees = 5.0, minx = 1e30, miny = 1e30, maxx = -1e30, maxy = -1e30;
+    double degrees = 5.0, scale = 1.0, sum_match = 0, sum_fitness = 0, minx = 1e30, miny = 1e30, maxx = -1e30, maxy = -1e30;
     bool quiet = false;
     entry *e = NULL;
     fgs_carmen_record *rec = malloc(sizeof *rec);
     fgs_carmen_reader *r = NULL;
     char err[256];
     size_t n = 0, cap = 0, k, flagged = 0;
+    double x, y;
     void *mem;
     int i, w, h;
     fgs_pose origin = {0, 0, 0};
@@ -62,6 +66,13 @@ int main(int argc, char **argv)
             degrees = strtod(argv[++i], &end);
             if (*end != '\0' || !(degrees > 0 && degrees <= SEARCH_DEG)) {
                 fprintf(stderr, "fgslam-truthcheck: --degrees takes 0..%d\n", SEARCH_DEG);
+                return 1;
+            }
+        } else if (strcmp(argv[i], "--scale") == 0 && i + 1 < argc) {
+            char *end;
+            scale = strtod(argv[++i], &end);
+            if (*end != '\0' || !(scale >= 0.5 && scale <= 2.0)) {
+                fprintf(stderr, "fgslam-truthcheck: --scale takes 0.5..2\n");
                 return 1;
             }
         } else if (argv[i][0] == '-' || path != NULL) {
@@ -98,14 +109,16 @@ int main(int argc, char **argv)
             e = bigger;
             cap = ncap;
         }
-        e[n].pose.x = FGS_FROM_DOUBLE(rec->odom.x);
-        e[n].pose.y = FGS_FROM_DOUBLE(rec->odom.y);
+        x = rec->odom.x * scale;
+        y = rec->odom.y * scale;
+        e[n].pose.x = FGS_FROM_DOUBLE(x);
+        e[n].pose.y = FGS_FROM_DOUBLE(y);
         e[n].pose.theta = FGS_FROM_DOUBLE(rec->odom.theta);
         e[n].scan = rec->scan;
-        if (rec->odom.x < minx) minx = rec->odom.x;
-        if (rec->odom.y < miny) miny = rec->odom.y;
-        if (rec->odom.x > maxx) maxx = rec->odom.x;
-        if (rec->odom.y > maxy) maxy = rec->odom.y;
+        if (x < minx) minx = x;
+        if (y < miny) miny = y;
+        if (x > maxx) maxx = x;
+        if (y > maxy) maxy = y;
         n++;
     }
     fgs_carmen_close(r);
@@ -156,6 +169,8 @@ int main(int argc, char **argv)
             }
         }
         m0 = FGS_TO_DOUBLE(fgs_fitness_match(&fit, &e[k].pose));
+        sum_match += m0;
+        sum_fitness += (double)fgs_fitness_eval(&fit, &e[k].pose);
         mb = FGS_TO_DOUBLE(fgs_fitness_match(&fit, &best));
         dth = FGS_TO_DOUBLE(fgs_angle_wrap(best.theta - e[k].pose.theta)) * 57.29577951308232;
         if (fabs(dth) >= degrees && mb >= m0 + 0.1) {
@@ -169,6 +184,8 @@ int main(int argc, char **argv)
     }
     printf("%s: %lu of %lu scans fit the map of the scans before them better %.0f deg or more away from their pose\n",
            path, (unsigned long)flagged, (unsigned long)(n - 1), degrees);
+    printf("at the logged poses (scale %.4f): mean match %.4f, mean fitness %.1f\n", scale,
+           sum_match / (double)(n - 1), sum_fitness / (double)(n - 1));
     free(mem);
     free(e);
     return 0;
