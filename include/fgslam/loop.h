@@ -28,7 +28,10 @@
  *    map of its neighbours on the loop (one pose per scan).
  * Then the grid is cleared and rebuilt from the stored keyframes,
  * rebuild_per_step keyframes per scan: those within rebuild_near_m of the
- * robot first (the next scans are matched there), then the rest. fgs_slam_finish runs what is left at once.
+ * robot first (the next scans are matched there), then the rest; the first
+ * slice in the step that clears, so no scan is matched against an empty map
+ * (that step does its last sweeps or pose search and one slice).
+ * fgs_slam_finish runs what is left at once.
  */
 #ifndef FGS_LOOP_H
 #define FGS_LOOP_H
