@@ -24,6 +24,7 @@ static uint32_t accepted_match[16]; /* matched keyframe of each accepted loop th
 static int accepted_n;
 static int blind; /* scans after the first registered with a match of 0 (an empty map) */
 static double range_m = 25;
+static int32_t map_cells = 800; /* 40 m, centred on the first pose */
 static uint32_t run_seed = 1;
 
 /* One run's figures, for the median over GA seeds: a single run is one
@@ -69,7 +70,7 @@ static void start(bool loops)
     fgs_slam_config cfg;
     size_t n;
     fgs_slam_config_default(&cfg);
-    cfg.map_width = cfg.map_height = 800; /* 40 m */
+    cfg.map_width = cfg.map_height = map_cells;
     cfg.keyframes = MAX_STEPS;
     cfg.seed = run_seed;
     accepted_n = 0;
@@ -372,6 +373,7 @@ static void test_featureless_corridor_does_not_close_falsely(void **state)
     synth_clear(&world);
     synth_box(&world, -40, -1, 40, 1);
     range_m = 12;
+    map_cells = 1200; /* 60 m: the walk goes 24 m from its start (on 40 m it left the map) */
     start(true);
     move(&w, 0, 0);
     run(&w, 60, 0.4, +1);
@@ -383,6 +385,8 @@ static void test_featureless_corridor_does_not_close_falsely(void **state)
                   (unsigned)slam.loop.stats.corrections, (unsigned)slam.loop.stats.rejected_ambiguous,
                   (unsigned)slam.loop.stats.rejected_weak);
     range_m = 25;
+    map_cells = 800;
+    assert_int_equal(blind, 0);
     assert_int_equal(slam.loop.stats.corrections, 0);
     for (i = 0; i < slam.loop.graph.count; i++) {
         /* an accepted edge may only confirm the poses as they are */
