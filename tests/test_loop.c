@@ -351,6 +351,7 @@ static void test_figure_eight_closes_the_nested_loop(void **state)
         eight_run(&o[i]);
         inner += o[i].inner;
         outer += o[i].outer;
+        assert_int_equal(o[i].blind, 0); /* nor after the eight's corrections */
     }
     print_message("figure eight: nested loop closed in %d of %d runs, outer loop at the start in %d\n", inner, SEEDS,
                   outer);
