@@ -43,7 +43,8 @@ static void usage(FILE *f) { fprintf(f, "usage: fgslam-truthcheck LOG [--degrees
 int main(int argc, char **argv)
 {
     const char *path = NULL;
-    double degrees = 5.0, scale = 1.0, sum_match = 0, sum_fitness = 0, minx = 1e30, miny = 1e30, maxx = -1e30, maxy = -1e30;
+    double degrees = 5.0, scale = 1.0, minx = 1e30, miny = 1e30, maxx = -1e30, maxy = -1e30;
+    double sum_match = 0, sum_fitness = 0; /* at the logged poses */
     bool quiet = false;
     entry *e = NULL;
     fgs_carmen_record *rec = malloc(sizeof *rec);
