@@ -5,15 +5,10 @@
 # $BUILD picks the configuration (make passes it: make FIXED=1 bench).
 set -eu
 cd "$(dirname "$0")/.."
-shared=../shared/bench
-build=${BUILD:-build}
-replay=$build/bin/fgslam-replay
+. bench/common.sh
+need_shared run.py mkodo.py
 work=${BENCH_WORK:-$build/bench}
 mkdir -p "$work"
-if [ ! -f "$shared/run.py" ]; then
-    echo "bench: $shared/run.py not found (the shared benchmark sits beside the project)" >&2
-    exit 1
-fi
 python3 "$shared/run.py" --levels "${BENCH_LEVELS:-mild,moderate,severe}" --seeds "${BENCH_SEEDS:-1}" \
     --replay "$replay" --work "$work" | tee "$work/table.txt"
 # run.py's ms/scan is wall time over the whole process (log parsing and map

@@ -9,9 +9,8 @@
 # A single run.py row is one draw of a chaotic process; see docs/loops.md.
 set -eu
 cd "$(dirname "$0")/.."
-shared=../shared/bench
-build=${BUILD:-build}
-replay=$build/bin/fgslam-replay
+. bench/common.sh
+need_shared mkodo.py evalrel.py
 work=${SPREAD_WORK:-$build/spread}
 logs=${SPREAD_WORK_LOGS:-$work/logs}
 data=${SPREAD_DATA:-10}
