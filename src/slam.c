@@ -32,6 +32,7 @@ void fgs_slam_config_default(fgs_slam_config *cfg)
     cfg->shift_turn_rad = FGS_DEG(45.0);
     cfg->recover_near_slack = FGS_R(0.05);
     cfg->shift_recent = 8;
+    cfg->shift_recent_margin = FGS_R(0.05);
     fgs_predictor_config_default(&cfg->predictor);
     fgs_ga_config_default(&cfg->ga);
     fgs_loop_config_default(&cfg->loop);
@@ -236,11 +237,12 @@ static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *cent
  * recent scans also pulls the scan off the pose they agree with, and that
  * is the loop closure's to correct, not the registration's. The loop's
  * local map is the scratch (it is re-rendered before each loop use). */
-static bool fits_recent(fgs_slam *s, const fgs_scan *scan, const fgs_pose *from, const fgs_pose *to)
+static bool fits_recent(fgs_slam *s, const fgs_scan *scan, const fgs_pose *from, const fgs_pose *to,
+                        fgs_real margin)
 {
     fgs_slam_render_recent(s, from, 0, s->cfg.shift_recent);
     fgs_fitness_prepare(&s->coarse, &s->loop.local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
-    return fgs_fitness_match(&s->coarse, to) >= fgs_fitness_match(&s->coarse, from);
+    return fgs_fitness_match(&s->coarse, to) >= fgs_fitness_match(&s->coarse, from) + margin;
 }
 
 /* How far `p` turns from the last registered heading, radians (0..pi). */
@@ -304,6 +306,14 @@ static fgs_real turn_from_last(const fgs_slam *s, const fgs_pose *p) { return FG
  * when that pose matches the scan clearly better. shift: the second
  * opinion on a mediocre match (cfg.shift_match) rather than a recovery
  * from a contradicted one. */
+/* A second opinion that moves the registered pose at least SHIFT_MOVE_M
+ * and turns it less than SHIFT_MOVE_RAD is a jump, not a refinement or a
+ * heading fix: cfg.shift_recent_margin applies. (On the shared logs the
+ * jumps along a corridor onto drifted map moved 0.35-1.45 m and turned
+ * 0-1.5 deg, the heading fixes turned 13-20 deg.) */
+#define SHIFT_MOVE_M FGS_R(0.25)
+#define SHIFT_MOVE_RAD FGS_DEG(5.0)
+
 static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, fgs_ga_result *ga,
                     fgs_real *match, bool shift)
 {
@@ -313,7 +323,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     fgs_pose basins[FGS_RECOVER_BASINS];
     int32_t basin_fit[FGS_RECOVER_BASINS];
     size_t nb = 0;
-    fgs_real m, c, turn;
+    fgs_real m, c, turn, recent_margin = 0;
     bool ok;
     fgs_fitness_prepare_coarse(&s->coarse, &s->grid, scan, fgs_slam_stride(scan, s->cfg.recover_beams));
     sw.radius_m = s->cfg.recover_r_s_m;
@@ -358,8 +368,15 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     c = fgs_fitness_contradiction(&s->fitness, &fine.best);
     turn = turn_from_last(s, &fine.best);
     if (shift && fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta)) < s->cfg.shift_turn_rad) {
-        /* near the registered heading: a clear gain, no new contradiction */
+        /* near the registered heading: a clear gain, no new contradiction;
+         * a move with (almost) no turn must gain on the recent scans too,
+         * or what it fits better is an old part of the map that drifted (a
+         * loop), not a push */
         ok = m >= *match + s->cfg.shift_gain && c <= contradicted;
+        if (fgs_hypot(fine.best.x - ga->best.x, fine.best.y - ga->best.y) >= SHIFT_MOVE_M &&
+            fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta)) < SHIFT_MOVE_RAD) {
+            recent_margin = s->cfg.shift_recent_margin;
+        }
     } else {
         /* the further it turns, the more evidence it takes: a corridor seen
          * the wrong way round matches well too. The match it must reach is
@@ -384,7 +401,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     /* a push turns the robot 40 deg at most, a step some 80 more */
     ok = ok && turn <= FGS_R(0.75);
     if (ok && s->cfg.shift_recent > 0) {
-        ok = fits_recent(s, scan, &ga->best, &fine.best);
+        ok = fits_recent(s, scan, &ga->best, &fine.best, recent_margin);
     }
     if (!ok) {
         return false;

@@ -183,6 +183,107 @@ static void test_a_push_the_encoders_missed_is_recovered(void **state)
     assert_true(deg < 2.0);
 }
 
+/* A 6 m wide hall from x = -5 to x = far_end, walls only. */
+static double hall_end;
+
+static void hall(double far_end)
+{
+    hall_end = far_end;
+    synth_clear(&world);
+    synth_segment(&world, -5.0, -3.0, far_end, -3.0);
+    synth_segment(&world, -5.0, 3.0, far_end, 3.0);
+    synth_segment(&world, -5.0, -3.0, -5.0, 3.0);
+    synth_segment(&world, far_end, -3.0, far_end, 3.0);
+}
+
+/* A step with the wheels right (what is off here is the map). The far wall
+ * returns the beam only from within 4.25 m (a dark surface): it comes into view
+ * in one step, while the side walls are seen to their ends all along. */
+static const fgs_slam_step_info *hall_step(walk *w, double ds, double dth, int64_t *t)
+{
+    fgs_pose odom;
+    uint16_t i;
+    step(w, ds, dth);
+    *t += 1000000;
+    odom.x = FGS_FROM_DOUBLE(w->tx);
+    odom.y = FGS_FROM_DOUBLE(w->ty);
+    odom.theta = FGS_FROM_DOUBLE(w->tt);
+    synth_scan(&world, w->tx, w->ty, w->tt, 181, 30.0, 0.01, (uint32_t)*t, &scan);
+    for (i = 0; i < scan.count; i++) {
+        double a = w->tt + FGS_TO_DOUBLE(scan.angle_min_rad) + i * FGS_TO_DOUBLE(scan.angle_step_rad);
+        double r = scan.range_mm[i] / 1000.0;
+        if (scan.range_mm[i] > 0 && r > 4.25 && w->tx + r * cos(a) > hall_end - 0.05) {
+            fgs_scan_set_range_mm(&scan, i, 0, NULL);
+        }
+    }
+    scan.stamp_us = *t;
+    assert_int_equal(fgs_slam_update(&slam, &odom, &scan, NULL), FGS_OK);
+    return fgs_slam_last_step(&slam);
+}
+
+/* The robot walks up a hall and back, turns, and walks up it again; on the
+ * second pass the far wall stands 1 m further than the map has it, as an
+ * earlier pass that drifted leaves the map. When the wall comes into view
+ * the registration holds the odometry's pose and a second opinion finds the
+ * pose that fits the old wall, 1 m back. The scans before it saw only the side
+ * walls and fit the two about equally: the jump comes from the older map
+ * (the loop closure's to correct), not from a push. Returns the worst
+ * position error of the second pass. */
+static double hall_return(double recent_margin, int *taken)
+{
+    fgs_slam_config cfg;
+    walk w = {0, 0, 0, 0, 0, 0};
+    int64_t t = 0;
+    int i;
+    double worst = 0;
+    fgs_slam_config_default(&cfg);
+    cfg.map_width = cfg.map_height = 400;
+    cfg.keyframes = 64;
+    cfg.loop.enabled = false;
+    cfg.shift_recent_margin = FGS_FROM_DOUBLE(recent_margin);
+    free(mem);
+    mem_bytes = fgs_slam_bytes_needed(&cfg);
+    mem = malloc(mem_bytes);
+    assert_non_null(mem);
+    assert_int_equal(fgs_slam_init(&slam, &cfg, mem, mem_bytes), FGS_OK);
+    hall(7.0);
+    (void)hall_step(&w, 0.0, 0.0, &t);
+    for (i = 0; i < 10 + 6 + 10 + 6; i++) {
+        /* 5 m up the hall, round, back to the start, round */
+        bool turning = (i >= 10 && i < 16) || i >= 26;
+        (void)hall_step(&w, turning ? 0.0 : 0.5, turning ? 3.14159265358979 / 6 : 0.0, &t);
+    }
+    hall(8.0);
+    *taken = 0;
+    for (i = 0; i < 10; i++) {
+        const fgs_slam_step_info *si = hall_step(&w, 0.5, 0.0, &t);
+        double e = hypot(FGS_TO_DOUBLE(si->pose.x) - w.tx, FGS_TO_DOUBLE(si->pose.y) - w.ty);
+        *taken += si->recovered;
+        if (getenv("FGS_TEST_VERBOSE")) {
+            print_message("hall: x %.2f registered %.3f (match %.2f%s)\n", w.tx, FGS_TO_DOUBLE(si->pose.x),
+                          FGS_TO_DOUBLE(si->match), si->recovered ? ", second opinion taken" : "");
+        }
+        if (e > worst) worst = e;
+    }
+    return worst;
+}
+
+static void test_a_jump_onto_older_map_is_not_taken_for_a_push(void **state)
+{
+    fgs_slam_config d;
+    double with, without;
+    int taken_with, taken_without;
+    (void)state;
+    fgs_slam_config_default(&d);
+    with = hall_return(FGS_TO_DOUBLE(d.shift_recent_margin), &taken_with);
+    without = hall_return(0.0, &taken_without);
+    print_message("hall: worst error of the second pass %.3f m (margin %.2f, %d second opinions taken), %.3f m "
+                  "(margin 0, %d taken)\n",
+                  with, FGS_TO_DOUBLE(d.shift_recent_margin), taken_with, without, taken_without);
+    assert_true(with < 0.15);
+    assert_true(without > 0.5); /* the scenario does make the second opinion jump */
+}
+
 static void test_scan_geometry_comes_from_the_scan(void **state)
 {
     static const int counts[] = {180, 181, 361, 682};
@@ -292,6 +393,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_teardown(test_registration_beats_drifting_odometry, teardown),
         cmocka_unit_test_teardown(test_a_push_the_encoders_missed_is_recovered, teardown),
+        cmocka_unit_test_teardown(test_a_jump_onto_older_map_is_not_taken_for_a_push, teardown),
         cmocka_unit_test_teardown(test_scan_geometry_comes_from_the_scan, teardown),
         cmocka_unit_test_teardown(test_absurd_odometry_is_rejected_and_map_kept, teardown),
         cmocka_unit_test_teardown(test_keyframe_ring_keeps_the_newest, teardown),

@@ -69,11 +69,16 @@ typedef struct fgs_slam_config {
      * recovery's own rule. 0 disables it. A pose
      * either takes must also fit the last shift_recent scans at least as
      * well as the registered pose (0: no such check): an old part of the map
-     * that drifted from the recent scans is the loop closure's to correct. */
+     * that drifted from the recent scans is the loop closure's to correct.
+     * A second opinion that moves the pose 0.25 m or more with (almost) no
+     * turn (under 5 deg) must fit them shift_recent_margin better: a push moves the
+     * robot off the recent scans' map, while a jump the recent scans cannot
+     * tell from the registered pose came from older map. */
     fgs_real shift_match;
     fgs_real shift_gain;
     fgs_real shift_turn_rad;
     uint16_t shift_recent;
+    fgs_real shift_recent_margin;
     /* When the recovery's pose turns over 90 deg from the last registered
      * heading (a corridor the wrong way round, mostly: a push turns the robot
      * 40 deg at most), the best pose within 90 deg is taken instead if it
