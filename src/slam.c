@@ -299,13 +299,6 @@ static bool refine_basins(fgs_slam *s, const fgs_pose *basins, size_t nb, const 
  * judged from the registered heading, not the odometry's. */
 static fgs_real turn_from_last(const fgs_slam *s, const fgs_pose *p) { return FGS_DIV(turn_abs(s, p), FGS_PI); }
 
-/* A push moved the robot where the prediction does not reach (thesis test
- * 1): sweep the coarse field all round the odometry pose, then let the GA,
- * seeded with the best distinct basins (one island each, by position),
- * refine them on the full fitness. Returns true and updates *ga / *match
- * when that pose matches the scan clearly better. shift: the second
- * opinion on a mediocre match (cfg.shift_match) rather than a recovery
- * from a contradicted one. */
 /* A second opinion that moves the registered pose at least SHIFT_MOVE_M
  * and turns it less than SHIFT_MOVE_RAD is a jump, not a refinement or a
  * heading fix: cfg.shift_recent_margin applies. (On the shared logs the
@@ -314,6 +307,13 @@ static fgs_real turn_from_last(const fgs_slam *s, const fgs_pose *p) { return FG
 #define SHIFT_MOVE_M FGS_R(0.25)
 #define SHIFT_MOVE_RAD FGS_DEG(5.0)
 
+/* A push moved the robot where the prediction does not reach (thesis test
+ * 1): sweep the coarse field all round the odometry pose, then let the GA,
+ * seeded with the best distinct basins (one island each, by position),
+ * refine them on the full fitness. Returns true and updates *ga / *match
+ * when that pose matches the scan clearly better. shift: the second
+ * opinion on a mediocre match (cfg.shift_match) rather than a recovery
+ * from a contradicted one. */
 static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, fgs_ga_result *ga,
                     fgs_real *match, bool shift)
 {

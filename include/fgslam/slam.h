@@ -71,9 +71,9 @@ typedef struct fgs_slam_config {
      * well as the registered pose (0: no such check): an old part of the map
      * that drifted from the recent scans is the loop closure's to correct.
      * A second opinion that moves the pose 0.25 m or more with (almost) no
-     * turn (under 5 deg) must fit them shift_recent_margin better: a push moves the
-     * robot off the recent scans' map, while a jump the recent scans cannot
-     * tell from the registered pose came from older map. */
+     * turn (under 5 deg) must fit them shift_recent_margin better: a push
+     * moves the robot off the recent scans' map, while a jump the recent
+     * scans cannot tell from the registered pose came from older map. */
     fgs_real shift_match;
     fgs_real shift_gain;
     fgs_real shift_turn_rad;
