@@ -323,7 +323,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     fgs_pose basins[FGS_RECOVER_BASINS];
     int32_t basin_fit[FGS_RECOVER_BASINS];
     size_t nb = 0;
-    fgs_real m, c, turn, recent_margin = 0;
+    fgs_real m, c, turn, turn_held, recent_margin = 0;
     bool ok;
     fgs_fitness_prepare_coarse(&s->coarse, &s->grid, scan, fgs_slam_stride(scan, s->cfg.recover_beams));
     sw.radius_m = s->cfg.recover_r_s_m;
@@ -367,14 +367,15 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     }
     c = fgs_fitness_contradiction(&s->fitness, &fine.best);
     turn = turn_from_last(s, &fine.best);
-    if (shift && fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta)) < s->cfg.shift_turn_rad) {
+    turn_held = fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta));
+    if (shift && turn_held < s->cfg.shift_turn_rad) {
         /* near the registered heading: a clear gain, no new contradiction;
          * a move with (almost) no turn must gain on the recent scans too,
          * or what it fits better is an old part of the map that drifted (a
          * loop), not a push */
         ok = m >= *match + s->cfg.shift_gain && c <= contradicted;
-        if (fgs_hypot(fine.best.x - ga->best.x, fine.best.y - ga->best.y) >= SHIFT_MOVE_M &&
-            fgs_abs(fgs_angle_wrap(fine.best.theta - ga->best.theta)) < SHIFT_MOVE_RAD) {
+        if (turn_held < SHIFT_MOVE_RAD &&
+            fgs_hypot(fine.best.x - ga->best.x, fine.best.y - ga->best.y) >= SHIFT_MOVE_M) {
             recent_margin = s->cfg.shift_recent_margin;
         }
     } else {
