@@ -518,3 +518,12 @@ fgs_result fgs_scan_set_range_mm(fgs_scan *scan, uint16_t i, int32_t range_mm, b
     }
     return FGS_OK;
 }
+
+void fgs_pose_jitter(fgs_rng *rng, const fgs_pose *c, fgs_real dxy, fgs_real dth, fgs_pose *out)
+{
+    fgs_pose p = *c;
+    p.x += FGS_MUL(fgs_rng_sym(rng), dxy);
+    p.y += FGS_MUL(fgs_rng_sym(rng), dxy);
+    p.theta += FGS_MUL(fgs_rng_sym(rng), dth);
+    *out = p;
+}

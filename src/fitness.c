@@ -400,3 +400,14 @@ fgs_real fgs_fitness_contradiction(const fgs_fitness *f, const fgs_pose *pose)
     }
     return FGS_DIV(FGS_I(bad), FGS_I(f->count));
 }
+
+uint16_t fgs_fitness_stride(const fgs_scan *scan, uint16_t beams)
+{
+    uint16_t i, returns = 0;
+    for (i = 0; i < scan->count; i++) {
+        returns = (uint16_t)(returns + (scan->range_mm[i] != FGS_RANGE_NONE));
+    }
+    return (uint16_t)(returns <= beams ? 1 : (returns + beams - 1) / beams);
+}
+
+int32_t fgs_fitness_ga_cb(void *ctx, const fgs_pose *pose) { return fgs_fitness_eval((const fgs_fitness *)ctx, pose); }

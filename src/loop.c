@@ -40,44 +40,29 @@ void fgs_loop_config_default(fgs_loop_config *cfg)
     cfg->snap_gain = FGS_R(0.2);
 }
 
-void fgs_slam_keyframe_scan(const fgs_keyframe *k, fgs_scan *out)
-{
-    uint16_t i;
-    out->count = k->count;
-    out->angle_min_rad = k->angle_min_rad;
-    out->angle_step_rad = k->angle_step_rad;
-    out->range_max_m = k->range_max_m;
-    out->mount = k->mount;
-    out->stamp_us = k->stamp_us;
-    for (i = 0; i < k->count; i++) {
-        out->range_mm[i] = k->range_mm[i];
-    }
-}
-
-void fgs_slam_loop_init(fgs_slam *s)
+fgs_result fgs_slam_loop_init(fgs_slam *s, void *nodes, size_t bytes)
 {
     fgs_slam_loop *L = &s->loop;
-    fgs_pose o = {0, 0, 0};
     fgs_graph_init(&L->graph);
     L->phase = FGS_LOOP_IDLE;
     L->pending = false;
     L->last_verify = 0;
+    L->keyframes_seen = 0;
     L->stats.candidates = L->stats.accepted = L->stats.rejected_weak = 0;
     L->stats.rejected_ambiguous = L->stats.rejected_disagree = L->stats.corrections = 0;
-    fgs_grid_init(&L->local, L->local_mem, sizeof L->local_mem, FGS_LOOP_MAP_CELLS, FGS_LOOP_MAP_CELLS,
-                  s->cfg.resolution_m, &o);
+    return fgs_graph_nodes_init(&L->nodes, nodes, bytes, s->cfg.keyframes);
 }
 
-static fgs_keyframe *kf_by_index(fgs_slam *s, uint16_t i) { return (fgs_keyframe *)fgs_slam_keyframe(s, i); }
-
-static fgs_keyframe *kf_by_id(fgs_slam *s, uint32_t id)
+void fgs_slam_loop_dropped(void *ctx, const fgs_keyframe *removed, const fgs_keyframe *successor)
 {
-    const fgs_keyframe *oldest = fgs_slam_keyframe(s, 0);
-    if (oldest == NULL || id < oldest->id || id - oldest->id >= s->kf_count) {
-        return NULL;
-    }
-    return kf_by_index(s, (uint16_t)(id - oldest->id));
+    fgs_slam *s = (fgs_slam *)ctx;
+    fgs_pose rel;
+    fgs_pose_between(&removed->pose, &successor->pose, &rel);
+    fgs_graph_reanchor(&s->loop.graph, removed->id, successor->id, &rel);
 }
+
+static uint32_t kf_count(const fgs_slam *s) { return fgs_kf_count(&s->kf); }
+static fgs_keyframe *kf_at(const fgs_slam *s, uint32_t i) { return fgs_kf_at(&s->kf, i); }
 
 static fgs_real dist(const fgs_pose *a, const fgs_pose *b) { return fgs_hypot(a->x - b->x, a->y - b->y); }
 
@@ -87,20 +72,23 @@ static fgs_real reach(const fgs_loop_config *c, fgs_real travel)
     return r > c->reach_max_m ? c->reach_max_m : r;
 }
 
-/* Geometric candidate: the nearest old keyframe within reach. */
+/* Geometric candidate: the nearest old keyframe within reach, from every
+ * keyframe of the run (the store's spatial index). */
 static int32_t geometric_candidate(fgs_slam *s, const fgs_keyframe *now)
 {
     const fgs_loop_config *c = &s->cfg.loop;
     int32_t best = -1;
     fgs_real best_d = 0;
-    uint16_t i;
-    for (i = 0; i + c->min_gap + 1 < s->kf_count; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, i);
+    fgs_kf_query q;
+    uint32_t i, n = kf_count(s);
+    fgs_kf_query_start(&s->kf, &now->pose, c->reach_max_m, &q);
+    while (fgs_kf_query_next(&s->kf, &q, &i)) {
+        const fgs_keyframe *k = kf_at(s, i);
         fgs_real travel = now->path_m - k->path_m, d;
-        if (travel < c->min_path_m) continue;
+        if (i + c->min_gap + 1 >= n || travel < c->min_path_m) continue;
         d = dist(&k->pose, &now->pose);
-        if (d < reach(c, travel) && (best < 0 || d < best_d)) {
-            best = i;
+        if (d < reach(c, travel) && (best < 0 || d < best_d || (d == best_d && (int32_t)i < best))) {
+            best = (int32_t)i;
             best_d = d;
         }
     }
@@ -113,14 +101,14 @@ static int32_t heading_candidate(fgs_slam *s, const fgs_keyframe *now)
 {
     const fgs_loop_config *c = &s->cfg.loop;
     const fgs_real lo = FGS_DEG(250.0), hi = FGS_DEG(300.0);
-    int32_t i;
-    if (s->kf_count < 4) return -1;
-    for (i = (int32_t)s->kf_count - 2; i >= 0; i--) {
-        const fgs_keyframe *m = fgs_slam_keyframe(s, (uint16_t)i);
+    int32_t i, n = (int32_t)kf_count(s);
+    if (n < 4) return -1;
+    for (i = n - 2; i >= 0; i--) {
+        const fgs_keyframe *m = kf_at(s, (uint32_t)i);
         fgs_real sum = fgs_abs(now->heading_sum_rad - m->heading_sum_rad);
         if (sum > lo && sum <= hi) {
-            const fgs_keyframe *p1 = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 2));
-            const fgs_keyframe *p2 = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 3));
+            const fgs_keyframe *p1 = kf_at(s, (uint32_t)(n - 2));
+            const fgs_keyframe *p2 = kf_at(s, (uint32_t)(n - 3));
             fgs_real d0 = dist(&now->pose, &m->pose), d1 = dist(&p1->pose, &m->pose), d2 = dist(&p2->pose, &m->pose);
             if (d0 < d1 && d1 < d2 && d0 < c->reach_max_m && now->path_m - m->path_m >= c->min_path_m) {
                 return i;
@@ -131,43 +119,14 @@ static int32_t heading_candidate(fgs_slam *s, const fgs_keyframe *now)
     return -1;
 }
 
-/* Empties the loop's local map and centres it at c. */
-static void local_at(fgs_slam *s, const fgs_pose *c)
+/* Local map of the old keyframes around index ci (never those from limit on). */
+static void render_local(fgs_slam *s, uint32_t ci, uint32_t limit)
 {
-    fgs_real half = FGS_MUL(FGS_I(FGS_LOOP_MAP_CELLS / 2), s->cfg.resolution_m);
-    s->loop.local.origin_x = c->x - half;
-    s->loop.local.origin_y = c->y - half;
-    fgs_grid_clear(&s->loop.local);
-}
-
-void fgs_slam_render_recent(fgs_slam *s, const fgs_pose *center, uint16_t skip, uint16_t count)
-{
-    fgs_slam_loop *L = &s->loop;
-    uint16_t i;
-    local_at(s, center);
-    for (i = skip; i < skip + count && i < s->kf_count; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
-        fgs_slam_keyframe_scan(k, &L->scan);
-        fgs_grid_add_hits(&L->local, &k->pose, &L->scan);
-    }
-}
-
-/* Local map of the old keyframes around index ci (never the recent ones). */
-static void render_local(fgs_slam *s, uint16_t ci, uint16_t limit)
-{
-    fgs_slam_loop *L = &s->loop;
     const fgs_loop_config *c = &s->cfg.loop;
-    const fgs_keyframe *j = fgs_slam_keyframe(s, ci);
-    int32_t lo = (int32_t)ci - c->render_keyframes, hi = (int32_t)ci + c->render_keyframes, i;
-    local_at(s, &j->pose);
-    if (lo < 0) lo = 0;
-    if (hi >= (int32_t)limit) hi = (int32_t)limit - 1;
-    for (i = lo; i <= hi; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)i);
-        if (dist(&k->pose, &j->pose) > c->render_radius_m) continue;
-        fgs_slam_keyframe_scan(k, &L->scan);
-        fgs_grid_add_hits(&L->local, &k->pose, &L->scan);
-    }
+    const fgs_keyframe *j = kf_at(s, ci);
+    uint32_t lo = ci > c->render_keyframes ? ci - c->render_keyframes : 0, hi = ci + c->render_keyframes + 1u;
+    if (hi > limit) hi = limit;
+    fgs_kf_local_map(&s->kf, lo, hi, &j->pose, c->render_radius_m, &s->local, &s->scan);
 }
 
 /* Search the scan in the local map around `around`: coarse sweep, then GA.
@@ -181,12 +140,12 @@ static bool search_local(fgs_slam *s, const fgs_scan *scan, const fgs_pose *arou
     int32_t bf[LOOP_BASINS];
     size_t nb = 0, n = 0, i, k;
     fgs_ga_result res;
-    fgs_fitness_prepare_coarse(&s->coarse, &L->local, scan, fgs_slam_stride(scan, s->cfg.recover_beams));
+    fgs_fitness_prepare_coarse(&L->coarse, &s->local, scan, fgs_fitness_stride(scan, s->cfg.recover_beams));
     sw.radius_m = radius;
     sw.step_m = FGS_MUL(s->cfg.resolution_m, FGS_I(FGS_GRID_COARSE));
     sw.half_angle_rad = half_angle;
     sw.angle_step_rad = FGS_DEG(3.0);
-    if (fgs_fitness_sweep(&s->coarse, around, &sw, basins, bf, LOOP_BASINS, &nb) != FGS_OK || nb == 0 ||
+    if (fgs_fitness_sweep(&L->coarse, around, &sw, basins, bf, LOOP_BASINS, &nb) != FGS_OK || nb == 0 ||
         bf[0] <= 0) {
         return false;
     }
@@ -195,17 +154,17 @@ static bool search_local(fgs_slam *s, const fgs_scan *scan, const fgs_pose *arou
         for (k = 0; k < FGS_GA_MAX_POP / 2 / LOOP_BASINS; k++) {
             fgs_pose p = basins[i];
             if (k > 0) {
-                fgs_slam_jitter(s, &basins[i], sw.step_m / 2, sw.angle_step_rad / 2, &p);
+                fgs_pose_jitter(&s->rng, &basins[i], sw.step_m / 2, sw.angle_step_rad / 2, &p);
             }
-            s->samples[n++] = p;
+            L->samples[n++] = p;
         }
     }
-    fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
-    if (fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, &res) != FGS_OK) {
+    fgs_fitness_prepare(&L->fitness, &s->local, scan, fgs_fitness_stride(scan, s->cfg.fitness_beams));
+    if (fgs_ga_run(&s->cfg.ga, &s->ga, L->samples, n, fgs_fitness_ga_cb, &L->fitness, &s->rng, &res) != FGS_OK) {
         return false;
     }
     *best = res.best;
-    *match = fgs_fitness_match(&s->fitness, &res.best);
+    *match = fgs_fitness_match(&L->fitness, &res.best);
     /* ambiguity on the full fitness: the best other basin, polished, must
      * score clearly below the winner */
     for (i = 0; i < nb; i++) {
@@ -216,7 +175,7 @@ static bool search_local(fgs_slam *s, const fgs_scan *scan, const fgs_pose *arou
             one.islands = 1;
             one.island_generations = 0;
             one.max_generations = 2;
-            if (fgs_ga_run(&one, &s->ga, &basins[i], 1, fgs_slam_fitness_cb, &s->fitness, &s->rng, &alt) ==
+            if (fgs_ga_run(&one, &s->ga, &basins[i], 1, fgs_fitness_ga_cb, &L->fitness, &s->rng, &alt) ==
                     FGS_OK &&
                 (int64_t)alt.best_fitness * 100 >=
                     (int64_t)res.best_fitness * FGS_TO_INT(FGS_MUL(s->cfg.loop.ambiguity, FGS_I(100)))) {
@@ -228,45 +187,44 @@ static bool search_local(fgs_slam *s, const fgs_scan *scan, const fgs_pose *arou
     return true;
 }
 
-/* Copies the keyframe poses into the relaxation nodes (oldest first). */
+/* Copies every keyframe pose into the relaxation nodes (oldest first) and
+ * resolves the edges onto them. */
 static void load_nodes(fgs_slam *s)
 {
     fgs_graph_nodes *n = &s->loop.nodes;
-    uint16_t first = s->kf_count > FGS_GRAPH_MAX_NODES ? (uint16_t)(s->kf_count - FGS_GRAPH_MAX_NODES) : 0, i;
-    n->count = (uint16_t)(s->kf_count - first);
+    uint32_t i;
+    n->count = kf_count(s);
     for (i = 0; i < n->count; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(first + i));
-        if (i == 0) n->first_id = k->id;
+        const fgs_keyframe *k = kf_at(s, i);
+        n->id[i] = k->id;
         n->pose[i] = k->pose;
         n->chain[i] = k->rel_prev;
         n->path_m[i] = k->path_m;
     }
+    fgs_graph_resolve(n, &s->loop.graph);
 }
 
 /* Writes the relaxed nodes back; keyframes registered since the nodes were
- * loaded move with the newest node. */
+ * loaded move with the newest node, and so does the robot. (The store is
+ * not thinned while a correction is under way: indices still match.) */
 static void store_nodes(fgs_slam *s)
 {
     fgs_graph_nodes *n = &s->loop.nodes;
-    uint32_t last_id = n->first_id + n->count - 1;
-    fgs_keyframe *last = kf_by_id(s, last_id);
     fgs_pose old_last, rel;
-    uint16_t i;
-    if (last == NULL) return;
-    old_last = last->pose;
+    uint32_t i;
+    if (n->count == 0) return;
+    old_last = kf_at(s, n->count - 1)->pose;
     for (i = 0; i < n->count; i++) {
-        fgs_keyframe *k = kf_by_id(s, n->first_id + i);
-        if (k != NULL) k->pose = n->pose[i];
+        kf_at(s, i)->pose = n->pose[i];
     }
-    for (i = 0; i < s->kf_count; i++) {
-        fgs_keyframe *k = kf_by_index(s, i);
-        if (k->id > last_id) {
-            fgs_pose_between(&old_last, &k->pose, &rel);
-            fgs_pose_compose(&n->pose[n->count - 1], &rel, &k->pose);
-        }
+    for (i = n->count; i < kf_count(s); i++) {
+        fgs_keyframe *k = kf_at(s, i);
+        fgs_pose_between(&old_last, &k->pose, &rel);
+        fgs_pose_compose(&n->pose[n->count - 1], &rel, &k->pose);
     }
     fgs_pose_between(&old_last, &s->pose, &rel);
     fgs_pose_compose(&n->pose[n->count - 1], &rel, &s->pose);
+    fgs_kf_reindex(&s->kf);
 }
 
 /* Re-adds up to `budget` keyframes: first those near the robot (where the
@@ -275,32 +233,31 @@ static void store_nodes(fgs_slam *s)
 static bool rebuild_slice(fgs_slam *s, uint32_t budget)
 {
     fgs_slam_loop *L = &s->loop;
-    const fgs_keyframe *oldest = fgs_slam_keyframe(s, 0);
     const fgs_real near2 = FGS_MUL(s->cfg.loop.rebuild_near_m, s->cfg.loop.rebuild_near_m);
     uint32_t added = 0, looked = 0;
     while (added < budget && looked < 16u * budget) {
         fgs_keyframe *k;
-        if (L->rebuild_last_id < oldest->id || L->rebuild_last_id == UINT32_MAX) {
+        if (L->rebuild_next == FGS_KF_NONE) {
             if (L->rebuild_pass == 1) {
                 L->phase = FGS_LOOP_IDLE;
                 return true;
             }
             L->rebuild_pass = 1;
-            L->rebuild_last_id = L->rebuild_top_id;
+            L->rebuild_next = L->rebuild_top;
             continue;
         }
-        k = kf_by_id(s, L->rebuild_last_id);
+        k = kf_at(s, L->rebuild_next);
         looked++;
         if (k != NULL) {
             fgs_real dx = k->pose.x - L->rebuild_center.x, dy = k->pose.y - L->rebuild_center.y;
             bool near = FGS_MUL(dx, dx) + FGS_MUL(dy, dy) <= near2;
             if (near == (L->rebuild_pass == 0)) {
-                fgs_slam_keyframe_scan(k, &L->scan);
-                fgs_grid_add_scan(&s->grid, &k->pose, &L->scan, NULL);
+                fgs_kf_scan(k, &s->scan);
+                fgs_grid_add_scan(&s->grid, &k->pose, &s->scan, NULL);
                 added++;
             }
         }
-        L->rebuild_last_id = L->rebuild_last_id == 0 ? UINT32_MAX : L->rebuild_last_id - 1;
+        L->rebuild_next = L->rebuild_next == 0 ? FGS_KF_NONE : L->rebuild_next - 1;
     }
     return false;
 }
@@ -310,10 +267,9 @@ static bool rebuild_slice(fgs_slam *s, uint32_t budget)
 static void start_rebuild(fgs_slam *s)
 {
     fgs_slam_loop *L = &s->loop;
-    const fgs_keyframe *newest = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1));
     fgs_grid_clear(&s->grid);
-    L->rebuild_top_id = newest->id;
-    L->rebuild_last_id = newest->id;
+    L->rebuild_top = kf_count(s) - 1;
+    L->rebuild_next = L->rebuild_top;
     L->rebuild_pass = 0;
     L->rebuild_center = s->pose;
     L->phase = FGS_LOOP_REBUILD;
@@ -323,37 +279,38 @@ static void start_rebuild(fgs_slam *s)
 /* The thesis' backward correction of one loop node: a GA from the node's
  * remembered terminating generation (moved with the node by the spread),
  * against a local map of its loop neighbours. */
-static void backward_one(fgs_slam *s, uint16_t c)
+static void backward_one(fgs_slam *s, uint32_t c)
 {
     fgs_slam_loop *L = &s->loop;
     fgs_graph_nodes *n = &L->nodes;
-    fgs_keyframe *k = kf_by_id(s, n->first_id + c);
+    fgs_keyframe *k = kf_at(s, c);
     fgs_ga_result res;
     size_t m = 0, e;
     int32_t i;
     if (k == NULL || k->elite_count == 0) return;
-    local_at(s, &n->pose[c]);
+    s->local.origin_x = n->pose[c].x - FGS_MUL(FGS_I(s->local.width / 2), s->local.resolution_m);
+    s->local.origin_y = n->pose[c].y - FGS_MUL(FGS_I(s->local.height / 2), s->local.resolution_m);
+    fgs_grid_clear(&s->local);
     for (i = (int32_t)c - 4; i <= (int32_t)c + 4; i++) {
         fgs_keyframe *o;
         if (i < 0 || i >= (int32_t)n->count || i == (int32_t)c) continue;
-        o = kf_by_id(s, n->first_id + (uint32_t)i);
-        if (o == NULL) continue;
-        fgs_slam_keyframe_scan(o, &L->scan);
-        fgs_grid_add_hits(&L->local, &n->pose[i], &L->scan);
+        o = kf_at(s, (uint32_t)i);
+        fgs_kf_scan(o, &s->scan);
+        fgs_grid_add_hits(&s->local, &n->pose[i], &s->scan);
     }
     /* the remembered generation, carried along by the node's correction */
     for (e = 0; e < k->elite_count && m < FGS_GA_MAX_POP; e++) {
         fgs_pose rel;
         fgs_pose_between(&k->pose, &k->elite[e].pose, &rel);
-        fgs_pose_compose(&n->pose[c], &rel, &s->samples[m++]);
+        fgs_pose_compose(&n->pose[c], &rel, &L->samples[m++]);
     }
     while (m < 48) {
-        fgs_slam_jitter(s, &n->pose[c], FGS_R(0.05), FGS_DEG(1.0), &s->samples[m++]);
+        fgs_pose_jitter(&s->rng, &n->pose[c], FGS_R(0.05), FGS_DEG(1.0), &L->samples[m++]);
     }
-    fgs_slam_keyframe_scan(k, &L->scan);
-    fgs_fitness_prepare(&s->fitness, &L->local, &L->scan, fgs_slam_stride(&L->scan, s->cfg.fitness_beams));
-    if (fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, m, fgs_slam_fitness_cb, &s->fitness, &s->rng, &res) == FGS_OK &&
-        fgs_fitness_match(&s->fitness, &res.best) >= s->cfg.loop.min_match) {
+    fgs_kf_scan(k, &s->scan);
+    fgs_fitness_prepare(&L->fitness, &s->local, &s->scan, fgs_fitness_stride(&s->scan, s->cfg.fitness_beams));
+    if (fgs_ga_run(&s->cfg.ga, &s->ga, L->samples, m, fgs_fitness_ga_cb, &L->fitness, &s->rng, &res) == FGS_OK &&
+        fgs_fitness_match(&L->fitness, &res.best) >= s->cfg.loop.min_match) {
         n->pose[c] = res.best;
     }
 }
@@ -415,30 +372,29 @@ static void accept(fgs_slam *s, const fgs_keyframe *old, const fgs_keyframe *now
         fgs_abs(correction->theta) < c->min_correction_rad) {
         /* consistent already: the edge constrains later corrections, and
          * the map is known good here for a while */
-        L->last_verify = now->id + c->verify_after_ok;
+        L->last_verify = L->keyframes_seen + c->verify_after_ok;
         return;
     }
     L->stats.corrections++;
     load_nodes(s);
-    if (old->id < L->nodes.first_id) return;
-    L->loop_from = (uint16_t)(old->id - L->nodes.first_id);
-    L->loop_to = (uint16_t)(L->nodes.count - 1);
+    L->loop_from = fgs_graph_node(&L->nodes, old->id);
+    L->loop_to = L->nodes.count - 1;
+    if (L->loop_from == FGS_GRAPH_NONE || L->nodes.id[L->loop_to] != now->id) return;
     /* nested loops: the path up to the newest node an earlier loop holds is
      * consistent already; spread this loop's error over the rest */
     {
         uint16_t e;
         for (e = 0; e + 1 < L->graph.count; e++) {
             const fgs_graph_edge *ed = &L->graph.edge[e];
-            if (ed->b > old->id && ed->b < now->id && ed->b - L->nodes.first_id > L->loop_from &&
-                ed->b >= L->nodes.first_id) {
-                L->loop_from = (uint16_t)(ed->b - L->nodes.first_id);
+            if (ed->ib != FGS_GRAPH_NONE && ed->b < now->id && ed->ib > L->loop_from) {
+                L->loop_from = ed->ib;
             }
         }
     }
     fgs_graph_distribute(&L->nodes, L->loop_from, L->loop_to, corrected);
     if (c->correction == FGS_LOOP_CORRECT_BACKWARD) {
         L->phase = FGS_LOOP_BACKWARD;
-        L->cursor = (uint16_t)(L->loop_to - 1); /* the newest node is the loop's anchor */
+        L->cursor = L->loop_to - 1; /* the newest node is the loop's anchor */
     } else {
         L->phase = FGS_LOOP_RELAX;
         L->sweeps_left = c->sweeps;
@@ -454,16 +410,16 @@ static void joint_match(fgs_slam *s, const fgs_pose *world, uint16_t first, uint
                         fgs_real *without)
 {
     fgs_slam_loop *L = &s->loop;
-    uint16_t n = 0, i;
+    uint32_t n = 0, i, count = kf_count(s);
     fgs_real a = 0, b = 0;
-    for (i = first; i < first + s->cfg.loop.joint_keyframes && i < s->kf_count; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1 - i));
+    for (i = first; i < (uint32_t)first + s->cfg.loop.joint_keyframes && i < count; i++) {
+        const fgs_keyframe *k = kf_at(s, count - 1 - i);
         fgs_pose moved;
-        fgs_slam_keyframe_scan(k, &L->scan);
-        fgs_fitness_prepare(&s->fitness, &L->local, &L->scan, fgs_slam_stride(&L->scan, beams));
+        fgs_kf_scan(k, &s->scan);
+        fgs_fitness_prepare(&L->fitness, &s->local, &s->scan, fgs_fitness_stride(&s->scan, beams));
         fgs_pose_compose(world, &k->pose, &moved);
-        a += fgs_fitness_match(&s->fitness, &moved);
-        b += fgs_fitness_match(&s->fitness, &k->pose);
+        a += fgs_fitness_match(&L->fitness, &moved);
+        b += fgs_fitness_match(&L->fitness, &k->pose);
         n++;
     }
     *with = n ? FGS_DIV(a, FGS_I(n)) : 0;
@@ -487,10 +443,10 @@ static fgs_real self_constraint(fgs_slam *s, const fgs_scan *scan, const fgs_pos
     fgs_real worst = FGS_ONE;
     int32_t f0;
     int k;
-    local_at(s, pose);
-    fgs_grid_add_hits(&L->local, pose, scan);
-    fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
-    f0 = fgs_fitness_eval(&s->fitness, pose);
+    fgs_kf_local_map(&s->kf, 0, 0, pose, 0, &s->local, &s->scan);
+    fgs_grid_add_hits(&s->local, pose, scan);
+    fgs_fitness_prepare(&L->fitness, &s->local, scan, fgs_fitness_stride(scan, s->cfg.fitness_beams));
+    f0 = fgs_fitness_eval(&L->fitness, pose);
     if (f0 <= 0) return 0;
     for (k = 0; k < 8; k++) {
         fgs_pose p = *pose;
@@ -498,7 +454,7 @@ static fgs_real self_constraint(fgs_slam *s, const fgs_scan *scan, const fgs_pos
         /* 0.15 per unit: 0.3 m along the axes, 0.21 m on the diagonals */
         p.x += FGS_MUL(FGS_I(dir[k][0]), FGS_R(0.15));
         p.y += FGS_MUL(FGS_I(dir[k][1]), FGS_R(0.15));
-        drop = fgs_ratio(f0 - fgs_fitness_eval(&s->fitness, &p), f0); /* scores pass 32767 */
+        drop = fgs_ratio(f0 - fgs_fitness_eval(&L->fitness, &p), f0); /* scores pass 32767 */
         if (drop < worst) worst = drop;
     }
     return worst;
@@ -508,15 +464,18 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
 {
     fgs_slam_loop *L = &s->loop;
     const fgs_loop_config *c = &s->cfg.loop;
-    const fgs_keyframe *now = fgs_slam_keyframe(s, (uint16_t)(s->kf_count - 1));
+    const fgs_keyframe *now = fgs_kf_newest(&s->kf);
     const fgs_keyframe *old;
+    uint32_t count = kf_count(s);
     int32_t ci = -1;
     bool heading = false, ambiguous = false, next, confirming;
     fgs_pose corrected, correction, world;
     fgs_real match = 0;
     fgs_loop_event *ev = &info->loop;
-    if (s->kf_count < c->min_gap + 2) return;
-    if (!L->pending && (now->id < L->last_verify || now->id - L->last_verify < c->verify_every)) return;
+    if (count < (uint32_t)c->min_gap + 2) return;
+    if (!L->pending && (L->keyframes_seen < L->last_verify || L->keyframes_seen - L->last_verify < c->verify_every)) {
+        return;
+    }
     if (c->detector & FGS_LOOP_DETECT_GEOMETRIC) ci = geometric_candidate(s, now);
     if (ci < 0 && (c->detector & FGS_LOOP_DETECT_HEADING)) {
         ci = heading_candidate(s, now);
@@ -526,9 +485,9 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
         L->pending = false;
         return;
     }
-    old = fgs_slam_keyframe(s, (uint16_t)ci);
+    old = kf_at(s, (uint32_t)ci);
     L->stats.candidates++;
-    L->last_verify = now->id;
+    L->last_verify = L->keyframes_seen;
     if (self_constraint(s, scan, &now->pose) < c->min_self_constraint) {
         ev->verdict = FGS_LOOP_REJECT_AMBIGUOUS;
         ev->scan_id = now->id;
@@ -537,7 +496,7 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
         L->pending = false;
         return;
     }
-    render_local(s, (uint16_t)ci, (uint16_t)(s->kf_count - c->min_gap));
+    render_local(s, (uint32_t)ci, count - c->min_gap);
     if (!search_local(s, scan, &now->pose, reach(c, now->path_m - old->path_m), c->search_rad, &corrected, &match,
                       &ambiguous)) {
         L->pending = false;
@@ -556,7 +515,7 @@ static void detect(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     ev->correction = correction;
     ev->match = match;
     ev->heading_detector = heading;
-    next = L->pending && L->pending_scan + 1 == now->id; /* the scan after a pending one */
+    next = L->pending && kf_at(s, count - 2)->id == L->pending_scan; /* the keyframe after a pending one */
     confirming = next && agree(c, &world, &L->pending_correction);
     /* the scan confirming a pending correction may match a little less: the
      * same correction found twice is evidence of its own */
@@ -609,37 +568,40 @@ static bool snapped(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
     const fgs_keyframe *old = NULL;
     fgs_pose jump, registered;
     fgs_real best_d = 0, m_old;
-    uint16_t i;
-    if (c->snap_m <= 0 || s->kf_count < c->min_gap + 2) return false;
-    now = kf_by_index(s, (uint16_t)(s->kf_count - 1));
-    prev = kf_by_index(s, (uint16_t)(s->kf_count - 2));
-    if (prev->id + 1 != now->id) return false;
+    uint32_t i, count = kf_count(s), old_i = 0;
+    fgs_kf_query q;
+    if (c->snap_m <= 0 || !info->keyframe || count < (uint32_t)c->min_gap + 2) return false;
+    now = kf_at(s, count - 1);
+    prev = kf_at(s, count - 2);
     fgs_pose_between(&info->predicted, &now->pose, &jump);
     if (fgs_hypot(jump.x, jump.y) <= c->snap_m || fgs_abs(jump.theta) > c->snap_max_rad) return false;
-    for (i = 0; i + c->min_gap + 1 < s->kf_count; i++) {
-        const fgs_keyframe *k = fgs_slam_keyframe(s, i);
+    fgs_kf_query_start(&s->kf, &now->pose, c->render_radius_m, &q);
+    while (fgs_kf_query_next(&s->kf, &q, &i)) {
+        const fgs_keyframe *k = kf_at(s, i);
         fgs_real d = dist(&k->pose, &now->pose);
-        if (now->path_m - k->path_m < c->min_path_m) continue;
-        if (d < c->render_radius_m && (old == NULL || d < best_d)) {
+        if (i + c->min_gap + 1 >= count || now->path_m - k->path_m < c->min_path_m) continue;
+        if (d < c->render_radius_m && (old == NULL || d < best_d || (d == best_d && i < old_i))) {
             old = k;
+            old_i = i;
             best_d = d;
         }
     }
     if (old == NULL) return false;
     /* drift, not a push: the scan still fits the recent keyframes where the
      * odometry put it (a push moved the robot away from them) */
-    fgs_slam_render_recent(s, &now->pose, 1, c->render_keyframes);
-    fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.search_beams));
-    if (fgs_fitness_match(&s->fitness, &info->predicted) + c->snap_push_margin <
-        fgs_fitness_match(&s->fitness, &now->pose)) {
+    fgs_kf_local_map(&s->kf, count - 1 > c->render_keyframes ? count - 1 - c->render_keyframes : 0, count - 1,
+                     &now->pose, 0, &s->local, &s->scan);
+    fgs_fitness_prepare(&L->fitness, &s->local, scan, fgs_fitness_stride(scan, s->cfg.search_beams));
+    if (fgs_fitness_match(&L->fitness, &info->predicted) + c->snap_push_margin <
+        fgs_fitness_match(&L->fitness, &now->pose)) {
         return false;
     }
     /* and the old keyframes' own map explains the jump, for this scan and
      * (drift, not this step's odometry) for the keyframes before it too */
-    render_local(s, (uint16_t)(old->id - fgs_slam_keyframe(s, 0)->id), (uint16_t)(s->kf_count - c->min_gap));
-    fgs_fitness_prepare(&s->fitness, &L->local, scan, fgs_slam_stride(scan, s->cfg.search_beams));
-    m_old = fgs_fitness_match(&s->fitness, &now->pose);
-    if (m_old < c->snap_min_match || m_old < fgs_fitness_match(&s->fitness, &info->predicted) + c->snap_gain) {
+    render_local(s, old_i, count - c->min_gap);
+    fgs_fitness_prepare(&L->fitness, &s->local, scan, fgs_fitness_stride(scan, s->cfg.search_beams));
+    m_old = fgs_fitness_match(&L->fitness, &now->pose);
+    if (m_old < c->snap_min_match || m_old < fgs_fitness_match(&L->fitness, &info->predicted) + c->snap_gain) {
         return false;
     }
     {
@@ -673,8 +635,11 @@ static bool snapped(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
 void fgs_slam_loop_step(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info)
 {
     if (!s->cfg.loop.enabled || s->cfg.odometry_only) return;
-    if (s->loop.phase == FGS_LOOP_IDLE && !snapped(s, scan, info)) {
-        detect(s, scan, info);
+    if (info->keyframe) {
+        s->loop.keyframes_seen++;
+        if (s->loop.phase == FGS_LOOP_IDLE && !snapped(s, scan, info)) {
+            detect(s, scan, info);
+        }
     }
     advance(s, false);
 }

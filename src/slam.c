@@ -9,7 +9,9 @@ void fgs_slam_config_default(fgs_slam_config *cfg)
     cfg->map_width = 1024;
     cfg->map_height = 1024;
     cfg->resolution_m = FGS_R(0.05);
-    cfg->keyframes = 1024;
+    cfg->keyframes = 2048;
+    cfg->keyframe_m = FGS_R(0.5);
+    cfg->keyframe_rad = FGS_DEG(15.0);
     cfg->seed = 1;
     cfg->odometry_only = false;
     cfg->zeroed_buffer = false;
@@ -40,32 +42,29 @@ void fgs_slam_config_default(fgs_slam_config *cfg)
 
 static size_t align_up(size_t n) { return (n + (ALIGN - 1u)) & ~(size_t)(ALIGN - 1u); }
 
-static size_t kf_bytes(uint16_t n)
-{
-    return align_up((size_t)n * sizeof(fgs_keyframe)) + (size_t)n * FGS_MAX_BEAMS * sizeof(uint16_t);
-}
-
 size_t fgs_slam_bytes_needed(const fgs_slam_config *cfg)
 {
-    size_t g;
-    if (cfg == NULL || cfg->keyframes == 0) {
+    size_t g, k, n;
+    if (cfg == NULL) {
         return 0;
     }
     g = fgs_grid_bytes_needed(cfg->map_width, cfg->map_height);
-    if (g == 0) {
+    k = fgs_kf_bytes_needed(cfg->keyframes);
+    n = fgs_graph_nodes_bytes(cfg->keyframes);
+    if (g == 0 || k == 0 || n == 0) {
         return 0;
     }
-    return ALIGN + kf_bytes(cfg->keyframes) + g; /* ALIGN: slack for an unaligned buffer */
+    return align_up(k) + align_up(n) + ALIGN + g; /* ALIGN: slack for an unaligned grid */
 }
 
 fgs_result fgs_slam_init(fgs_slam *s, const fgs_slam_config *cfg, void *buf, size_t bytes)
 {
-    size_t need = fgs_slam_bytes_needed(cfg), pad, i;
+    size_t need = fgs_slam_bytes_needed(cfg), pad;
     uint8_t *p;
     fgs_pose origin;
     fgs_result rc;
     if (s == NULL || cfg == NULL || buf == NULL || need == 0 || cfg->fitness_beams == 0 || cfg->search_beams == 0 ||
-        cfg->recover_beams == 0 ||
+        cfg->recover_beams == 0 || fgs_is_bad(cfg->keyframe_m) || fgs_is_bad(cfg->keyframe_rad) ||
         fgs_is_bad(cfg->resolution_m) || fgs_is_bad(cfg->max_step_m) || cfg->max_step_m <= 0) {
         return FGS_ERR_ARG;
     }
@@ -74,17 +73,20 @@ fgs_result fgs_slam_init(fgs_slam *s, const fgs_slam_config *cfg, void *buf, siz
     }
     s->cfg = *cfg;
     p = (uint8_t *)buf;
+    rc = fgs_kf_init(&s->kf, p, fgs_kf_bytes_needed(cfg->keyframes), cfg->keyframes);
+    if (rc != FGS_OK) {
+        return rc;
+    }
+    p += align_up(fgs_kf_bytes_needed(cfg->keyframes));
+    rc = fgs_slam_loop_init(s, p, fgs_graph_nodes_bytes(cfg->keyframes));
+    if (rc != FGS_OK) {
+        return rc;
+    }
+    p += align_up(fgs_graph_nodes_bytes(cfg->keyframes));
     pad = (ALIGN - ((uintptr_t)p & (ALIGN - 1u))) & (ALIGN - 1u);
     p += pad;
-    s->keyframes = (fgs_keyframe *)(void *)p;
-    p += align_up((size_t)cfg->keyframes * sizeof(fgs_keyframe));
-    for (i = 0; i < cfg->keyframes; i++) {
-        s->keyframes[i].range_mm = (uint16_t *)(void *)p;
-        p += FGS_MAX_BEAMS * sizeof(uint16_t);
-    }
-    s->kf_capacity = cfg->keyframes;
-    s->kf_count = 0;
-    s->kf_head = 0;
+    s->kf_refused = 0;
+    s->last_kf_id = 0;
     /* the robot starts at the centre of the map */
     origin.x = -FGS_MUL(FGS_I(cfg->map_width / 2), cfg->resolution_m);
     origin.y = -FGS_MUL(FGS_I(cfg->map_height / 2), cfg->resolution_m);
@@ -100,7 +102,11 @@ fgs_result fgs_slam_init(fgs_slam *s, const fgs_slam_config *cfg, void *buf, siz
         return rc;
     }
     fgs_rng_seed(&s->rng, cfg->seed);
-    fgs_slam_loop_init(s);
+    {
+        fgs_pose o = {0, 0, 0};
+        fgs_grid_init(&s->local, s->local_mem, sizeof s->local_mem, FGS_LOOP_MAP_CELLS, FGS_LOOP_MAP_CELLS,
+                      cfg->resolution_m, &o);
+    }
     s->scans = 0;
     s->pose.x = s->pose.y = s->pose.theta = 0;
     s->last_odom = s->pose;
@@ -119,35 +125,33 @@ static bool pose_bad(const fgs_pose *p)
     return fgs_is_bad(p->x) || fgs_is_bad(p->y) || fgs_is_bad(p->theta);
 }
 
-void fgs_slam_jitter(fgs_slam *s, const fgs_pose *c, fgs_real dxy, fgs_real dth, fgs_pose *out)
-{
-    fgs_pose p = *c;
-    p.x += FGS_MUL(fgs_rng_sym(&s->rng), dxy);
-    p.y += FGS_MUL(fgs_rng_sym(&s->rng), dxy);
-    p.theta += FGS_MUL(fgs_rng_sym(&s->rng), dth);
-    *out = p;
-}
+/* Share of the store that one thinning pass frees when it is full: a pass
+ * costs O(keyframes), so it runs seldom. */
+#define THIN_SHARE 16
+/* The newest keyframes are never thinned: loop closure's recent map. */
+#define THIN_KEEP_NEWEST 64
 
-int32_t fgs_slam_fitness_cb(void *ctx, const fgs_pose *pose)
-{
-    return fgs_fitness_eval((const fgs_fitness *)ctx, pose);
-}
-
-static void store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *scan, const fgs_ga_result *ga)
+/* Stores the scan as the newest keyframe at s->pose. False when the store
+ * is full and nothing in it could be thinned (counted in kf_refused). */
+static bool store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *scan, const fgs_ga_result *ga)
 {
     fgs_keyframe *k;
+    const fgs_keyframe *prev = fgs_kf_newest(&s->kf);
     uint16_t i;
-    if (s->kf_count == 0) {
-        s->kf_head = 0;
-    } else {
-        s->kf_head = (uint16_t)((s->kf_head + 1u) % s->kf_capacity);
+    if (prev != NULL && fgs_kf_count(&s->kf) == s->kf.capacity) {
+        if (s->loop.phase != FGS_LOOP_IDLE ||
+            fgs_kf_thin(&s->kf, s->kf.capacity / THIN_SHARE + 1, THIN_KEEP_NEWEST, fgs_slam_loop_dropped, s) == 0) {
+            s->kf_refused++; /* a rebuild or relaxation holds keyframe indices: no thinning under way */
+            return false;
+        }
+        prev = fgs_kf_newest(&s->kf);
     }
-    if (s->kf_count < s->kf_capacity) {
-        s->kf_count++;
+    k = fgs_kf_push(&s->kf);
+    if (k == NULL) {
+        s->kf_refused++;
+        return false;
     }
-    k = &s->keyframes[s->kf_head];
-    if (s->kf_count > 1) {
-        const fgs_keyframe *prev = &s->keyframes[(s->kf_head + s->kf_capacity - 1u) % s->kf_capacity];
+    if (prev != NULL) {
         fgs_pose_between(&prev->pose, &s->pose, &k->rel_prev);
         k->path_m = prev->path_m + fgs_hypot(k->rel_prev.x, k->rel_prev.y);
         k->heading_sum_rad = prev->heading_sum_rad + k->rel_prev.theta;
@@ -165,6 +169,7 @@ static void store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
     k->angle_step_rad = scan->angle_step_rad;
     k->range_max_m = scan->range_max_m;
     k->mount = scan->mount;
+    k->thin = false;
     for (i = 0; i < scan->count; i++) {
         k->range_mm[i] = scan->range_mm[i];
     }
@@ -180,15 +185,25 @@ static void store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
         k->fitness = 0;
         k->elite_count = 0;
     }
+    fgs_kf_index_add(&s->kf);
+    s->last_kf_id = k->id;
+    return true;
 }
 
-uint16_t fgs_slam_stride(const fgs_scan *scan, uint16_t beams)
+/* A new keyframe: the first scan; the robot moved or turned enough since
+ * the last keyframe; or the registration moved the scan far off the
+ * odometry's prediction (the map said something the odometry did not: such
+ * a scan is worth keeping, and loop closure's snap needs it as a node). */
+static bool keyframe_due(const fgs_slam *s, const fgs_pose *pose, const fgs_pose *predicted)
 {
-    uint16_t i, returns = 0;
-    for (i = 0; i < scan->count; i++) {
-        returns = (uint16_t)(returns + (scan->range_mm[i] != FGS_RANGE_NONE));
+    const fgs_keyframe *k = fgs_kf_newest(&s->kf);
+    fgs_real snap = s->cfg.loop.snap_m;
+    if (k == NULL) {
+        return true;
     }
-    return (uint16_t)(returns <= beams ? 1 : (returns + beams - 1) / beams);
+    return fgs_hypot(pose->x - k->pose.x, pose->y - k->pose.y) >= s->cfg.keyframe_m ||
+           fgs_abs(fgs_angle_wrap(pose->theta - k->pose.theta)) >= s->cfg.keyframe_rad ||
+           (snap > 0 && fgs_hypot(pose->x - predicted->x, pose->y - predicted->y) > snap);
 }
 
 /* Prepares s->fitness on every stride-th beam with the motion prior at center. */
@@ -205,8 +220,8 @@ static void prepare_at(fgs_slam *s, const fgs_scan *scan, uint16_t stride, const
 static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, const fgs_prediction *pred,
                          fgs_ga_result *ga, size_t *samples)
 {
-    uint16_t fine = fgs_slam_stride(scan, s->cfg.fitness_beams);
-    uint16_t coarse = fgs_slam_stride(scan, s->cfg.search_beams);
+    uint16_t fine = fgs_fitness_stride(scan, s->cfg.fitness_beams);
+    uint16_t coarse = fgs_fitness_stride(scan, s->cfg.search_beams);
     fgs_ga_config gc = s->cfg.ga;
     fgs_ga_chromosome b;
     fgs_result rc;
@@ -216,7 +231,7 @@ static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *cent
         return rc;
     }
     if (coarse > fine) gc.polish_steps = 0; /* polished on every beam below */
-    rc = fgs_ga_run(&gc, &s->ga, s->samples, *samples, fgs_slam_fitness_cb, &s->fitness, &s->rng, ga);
+    rc = fgs_ga_run(&gc, &s->ga, s->samples, *samples, fgs_fitness_ga_cb, &s->fitness, &s->rng, ga);
     if (rc != FGS_OK || coarse <= fine) {
         return rc;
     }
@@ -224,7 +239,7 @@ static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *cent
     b.pose = ga->best;
     b.fitness = fgs_fitness_eval(&s->fitness, &b.pose);
     ga->evaluations++;
-    fgs_ga_polish(&s->cfg.ga, fgs_slam_fitness_cb, &s->fitness, &b, &ga->evaluations);
+    fgs_ga_polish(&s->cfg.ga, fgs_fitness_ga_cb, &s->fitness, &b, &ga->evaluations);
     ga->best = b.pose;
     ga->best_fitness = b.fitness;
     ga->elite[0] = b;
@@ -240,8 +255,10 @@ static fgs_result search(fgs_slam *s, const fgs_scan *scan, const fgs_pose *cent
 static bool fits_recent(fgs_slam *s, const fgs_scan *scan, const fgs_pose *from, const fgs_pose *to,
                         fgs_real margin)
 {
-    fgs_slam_render_recent(s, from, 0, s->cfg.shift_recent);
-    fgs_fitness_prepare(&s->coarse, &s->loop.local, scan, fgs_slam_stride(scan, s->cfg.fitness_beams));
+    uint32_t n = fgs_kf_count(&s->kf);
+    fgs_kf_local_map(&s->kf, n > s->cfg.shift_recent ? n - s->cfg.shift_recent : 0, n, from, 0, &s->local,
+                     &s->scan);
+    fgs_fitness_prepare(&s->coarse, &s->local, scan, fgs_fitness_stride(scan, s->cfg.fitness_beams));
     return fgs_fitness_match(&s->coarse, to) >= fgs_fitness_match(&s->coarse, from) + margin;
 }
 
@@ -285,12 +302,12 @@ static bool refine_basins(fgs_slam *s, const fgs_pose *basins, size_t nb, const 
         for (k = 0; k < per && n < FGS_GA_MAX_POP; k++) {
             fgs_pose p = basins[i];
             if (k > 0) {
-                fgs_slam_jitter(s, &basins[i], sw->step_m / 2, sw->angle_step_rad / 2, &p);
+                fgs_pose_jitter(&s->rng, &basins[i], sw->step_m / 2, sw->angle_step_rad / 2, &p);
             }
             s->samples[n++] = p;
         }
     }
-    return fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, out) == FGS_OK;
+    return fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_fitness_ga_cb, &s->fitness, &s->rng, out) == FGS_OK;
 }
 
 /* How far `p` turns from the last registered heading, 0..1 (1: 180 deg).
@@ -325,7 +342,7 @@ static bool recover(fgs_slam *s, const fgs_scan *scan, const fgs_pose *center, f
     size_t nb = 0;
     fgs_real m, c, turn, turn_held, recent_margin = 0;
     bool ok;
-    fgs_fitness_prepare_coarse(&s->coarse, &s->grid, scan, fgs_slam_stride(scan, s->cfg.recover_beams));
+    fgs_fitness_prepare_coarse(&s->coarse, &s->grid, scan, fgs_fitness_stride(scan, s->cfg.recover_beams));
     sw.radius_m = s->cfg.recover_r_s_m;
     sw.step_m = FGS_MUL(s->grid.resolution_m, FGS_I(FGS_GRID_COARSE));
     sw.half_angle_rad = s->cfg.recover_r_theta_rad;
@@ -442,10 +459,10 @@ static void turn_check(fgs_slam *s, fgs_ga_result *ga, fgs_real *match)
     for (n = 0; n < 48; n++) {
         s->samples[n] = best;
         if (n > 0) {
-            fgs_slam_jitter(s, &best, FGS_R(0.1), FGS_DEG(2.0), &s->samples[n]);
+            fgs_pose_jitter(&s->rng, &best, FGS_R(0.1), FGS_DEG(2.0), &s->samples[n]);
         }
     }
-    if (fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_slam_fitness_cb, &s->fitness, &s->rng, &res) == FGS_OK &&
+    if (fgs_ga_run(&s->cfg.ga, &s->ga, s->samples, n, fgs_fitness_ga_cb, &s->fitness, &s->rng, &res) == FGS_OK &&
         res.best_fitness > ga->best_fitness) {
         add_work(&res, ga);
         res.evaluations += 60; /* the heading scan */
@@ -548,16 +565,26 @@ fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
      * (and a recovery) are matched against */
     info.map_skipped = have_ga && info.match < s->cfg.write_min_match &&
                        fgs_fitness_contradiction(&s->fitness, &center) >= s->cfg.recover_contradiction;
-    if (!info.map_skipped) {
-        fgs_grid_add_scan(&s->grid, &center, scan, &info.map);
-    }
     s->pose = center;
     s->last_odom = *odom;
     s->last_stamp_us = scan->stamp_us;
-    store_keyframe(s, odom, scan, have_ga ? &ga : NULL);
+    /* only keyframes go into the map: a rebuild from the store then draws
+     * the same map the registration saw */
+    if (!info.map_skipped && keyframe_due(s, &center, &info.predicted) &&
+        store_keyframe(s, odom, scan, have_ga ? &ga : NULL)) {
+        fgs_grid_add_scan(&s->grid, &center, scan, &info.map);
+        info.keyframe = true;
+    }
     s->scans++;
     fgs_slam_loop_step(s, scan, &info);
     info.pose = s->pose; /* a correction may have moved it */
+    info.anchor_id = s->last_kf_id;
+    {
+        const fgs_keyframe *k = fgs_kf_newest(&s->kf);
+        if (k != NULL) {
+            fgs_pose_between(&k->pose, &s->pose, &info.anchor_rel);
+        }
+    }
     s->last = info;
     if (pose_out != NULL) {
         *pose_out = s->pose;
@@ -578,16 +605,22 @@ const fgs_grid *fgs_slam_map(const fgs_slam *s) { return &s->grid; }
 
 const fgs_slam_step_info *fgs_slam_last_step(const fgs_slam *s) { return &s->last; }
 
-uint16_t fgs_slam_keyframe_count(const fgs_slam *s) { return s->kf_count; }
+uint32_t fgs_slam_keyframe_count(const fgs_slam *s) { return fgs_kf_count(&s->kf); }
 
-const fgs_keyframe *fgs_slam_keyframe(const fgs_slam *s, uint16_t i)
+const fgs_keyframe *fgs_slam_keyframe(const fgs_slam *s, uint32_t i) { return fgs_kf_at(&s->kf, i); }
+
+fgs_result fgs_slam_scan_pose(const fgs_slam *s, uint32_t anchor_id, const fgs_pose *anchor_rel, fgs_pose *out)
 {
-    uint16_t oldest;
-    if (i >= s->kf_count) {
-        return NULL;
+    uint32_t i;
+    if (s == NULL || anchor_rel == NULL || out == NULL) {
+        return FGS_ERR_ARG;
     }
-    oldest = (uint16_t)((s->kf_head + s->kf_capacity + 1u - s->kf_count) % s->kf_capacity);
-    return &s->keyframes[(oldest + i) % s->kf_capacity];
+    i = fgs_kf_find(&s->kf, anchor_id);
+    if (i == FGS_KF_NONE) {
+        return FGS_ERR_STATE;
+    }
+    fgs_pose_compose(&fgs_kf_at(&s->kf, i)->pose, anchor_rel, out);
+    return FGS_OK;
 }
 
 fgs_result fgs_slam_set_surface(fgs_slam *s, fgs_real surface)

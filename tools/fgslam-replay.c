@@ -29,6 +29,9 @@
 #define EXIT_OUTPUT 3
 #define MAX_WARNINGS 20 /* malformed-line messages printed before going quiet */
 #define PROGRESS_EVERY 100
+/* keyframe store: 8192 at 0.5 m is 4 km of path (only the pages used
+ * become resident: the buffer is calloc'd) */
+#define DEFAULT_KEYFRAMES 8192
 
 typedef struct options {
     const char *log;
@@ -57,6 +60,8 @@ typedef struct options {
 typedef struct scan_row {
     double t;
     fgs_carmen_pose pose; /* as registered */
+    uint32_t anchor_id;   /* the keyframe the pose is kept relative to */
+    fgs_pose anchor_rel;
 } scan_row;
 
 static void usage(FILE *f)
@@ -71,7 +76,7 @@ static void usage(FILE *f)
             "  --resolution M      cell size in metres (default 0.05)\n"
             "  --seed N            GA random seed\n"
             "  --max-range M       laser maximum range, overriding the log\n"
-            "  --keyframes N       keyframe ring capacity (default: the library's)\n"
+            "  --keyframes N       keyframe store capacity (default %d)\n"
             "  --min-samples N     fewest candidate poses per scan, 1..%d (default: the library's)\n"
             "  --fis FILE          Fuzzy Predictor model in FLL (default: the built-in one)\n"
             "  --loops             loop closure on (the default)\n"
@@ -81,7 +86,7 @@ static void usage(FILE *f)
             "  --loop-correction C graph | backward (the thesis')\n"
             "  --strict            stop at the first malformed line (exit 2)\n"
             "  --quiet             no progress or summary\n",
-            FGS_GA_MAX_POP);
+            DEFAULT_KEYFRAMES, FGS_GA_MAX_POP);
 }
 
 static bool parse_double(const char *s, double *out)
@@ -174,8 +179,8 @@ static bool option_value(options *o, const char *a, const char *v)
             return false;
         }
     } else if (strcmp(a, "--keyframes") == 0) {
-        if (!parse_long(v, &o->keyframes) || o->keyframes < 1 || o->keyframes > 65535) {
-            fprintf(stderr, "fgslam-replay: --keyframes takes 1..65535, not %s\n", v);
+        if (!parse_long(v, &o->keyframes) || o->keyframes < 1 || o->keyframes > 1000000) {
+            fprintf(stderr, "fgslam-replay: --keyframes takes 1..1000000, not %s\n", v);
             return false;
         }
     } else {
@@ -192,7 +197,7 @@ static int parse_args(int argc, char **argv, options *o)
     memset(o, 0, sizeof *o);
     o->map_cells = 2048;
     o->resolution_m = 0.05;
-    o->keyframes = -1;
+    o->keyframes = DEFAULT_KEYFRAMES;
     o->min_samples = -1;
     o->loop_correction = -1;
     for (i = 1; i < argc; i++) {
@@ -290,38 +295,25 @@ static fgs_carmen_pose from_core(const fgs_pose *p)
     return d;
 }
 
-/* Final poses: a scan still in the keyframe store takes the keyframe's
- * (possibly corrected) pose; any other scan follows the correction of the
- * nearest earlier stored keyframe, so the trajectory stays continuous. */
+/* Final poses: each scan's anchor keyframe's (corrected) pose composed with
+ * the scan's pose relative to it; a scan whose anchor was thinned from the
+ * store follows the nearest earlier scan that has one, as registered. */
 static void final_poses(const fgs_slam *slam, const scan_row *rows, size_t n, fgs_carmen_pose *out)
 {
-    uint16_t k, count = fgs_slam_keyframe_count(slam);
-    const fgs_keyframe **by_id = calloc(n > 0 ? n : 1, sizeof *by_id);
-    const fgs_keyframe *last = NULL;
-    size_t i;
+    size_t i, last = n;
     for (i = 0; i < n; i++) {
-        out[i] = rows[i].pose;
-    }
-    if (by_id == NULL) {
-        return; /* out of memory: the registered poses stand */
-    }
-    for (k = 0; k < count; k++) {
-        const fgs_keyframe *kf = fgs_slam_keyframe(slam, k);
-        if (kf != NULL && kf->id < n) {
-            by_id[kf->id] = kf;
+        fgs_pose p;
+        if (fgs_slam_scan_pose(slam, rows[i].anchor_id, &rows[i].anchor_rel, &p) == FGS_OK) {
+            out[i] = from_core(&p);
+            last = i;
+        } else if (last < n) {
+            fgs_carmen_pose rel;
+            fgs_carmen_pose_between(&rows[last].pose, &rows[i].pose, &rel);
+            fgs_carmen_pose_compose(&out[last], &rel, &out[i]);
+        } else {
+            out[i] = rows[i].pose;
         }
     }
-    for (i = 0; i < n; i++) {
-        if (by_id[i] != NULL) {
-            last = by_id[i];
-            out[i] = from_core(&last->pose);
-        } else if (last != NULL) {
-            fgs_carmen_pose rel, corrected = from_core(&last->pose);
-            fgs_carmen_pose_between(&rows[last->id].pose, &rows[i].pose, &rel);
-            fgs_carmen_pose_compose(&corrected, &rel, &out[i]);
-        }
-    }
-    free(by_id);
 }
 
 static fgs_result write_tum(const char *path, const scan_row *rows, const fgs_carmen_pose *poses, size_t n,
@@ -383,7 +375,7 @@ int main(int argc, char **argv)
         }
     }
     if (o.keyframes > 0) {
-        scfg.keyframes = (uint16_t)o.keyframes;
+        scfg.keyframes = (uint32_t)o.keyframes;
     }
     if (o.loops || o.no_loops) {
         scfg.loop.enabled = o.loops;
@@ -516,6 +508,8 @@ int main(int argc, char **argv)
         rows[nrows].pose = from_core(&pose);
         {
             const fgs_slam_step_info *s = fgs_slam_last_step(&slam);
+            rows[nrows].anchor_id = s->anchor_id;
+            rows[nrows].anchor_rel = s->anchor_rel;
             fprintf(stats.f, "%lu,%.6f,%.4f,%.5f,%u,%u,%lu,%ld,%.4f,%.0f,%d,%d\n", (unsigned long)s->id, rec->timestamp,
                     FGS_TO_DOUBLE(s->prediction.r_s_m), FGS_TO_DOUBLE(s->prediction.r_theta_rad),
                     (unsigned)s->samples, (unsigned)s->generations, (unsigned long)s->evaluations,
@@ -544,6 +538,12 @@ int main(int argc, char **argv)
     }
     if (malformed > MAX_WARNINGS) {
         fprintf(stderr, "fgslam-replay: %lu malformed lines in all\n", malformed);
+    }
+    if (slam.kf.thinned > 0 || slam.kf_refused > 0) {
+        fprintf(stderr,
+                "fgslam-replay: keyframe store full (%lu): %lu covered keyframes thinned, %lu not stored "
+                "(--keyframes N for more)\n",
+                (unsigned long)slam.kf.capacity, (unsigned long)slam.kf.thinned, (unsigned long)slam.kf_refused);
     }
     if (lasers == 0) {
         fprintf(stderr, "fgslam-replay: %s has no laser scans (FLASER / ROBOTLASER1)\n", o.log);

@@ -195,6 +195,8 @@ FGS_API uint32_t fgs_rng_below(fgs_rng *rng, uint32_t n);
 FGS_API fgs_real fgs_rng_unit(fgs_rng *rng);
 /* Uniform in [-1, 1). */
 FGS_API fgs_real fgs_rng_sym(fgs_rng *rng);
+/* *out = c moved uniformly within +-dxy (x, y) and +-dth (heading). */
+FGS_API void fgs_pose_jitter(fgs_rng *rng, const fgs_pose *c, fgs_real dxy, fgs_real dth, fgs_pose *out);
 
 /* ---- Laser scans ----------------------------------------------------------
  * Geometry comes with every scan: any beam count up to FGS_MAX_BEAMS works. */

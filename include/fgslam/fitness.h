@@ -96,4 +96,9 @@ FGS_API fgs_real fgs_fitness_known_match(const fgs_fitness *f, const fgs_pose *p
  * new territory shows end points in unknown space instead. */
 FGS_API fgs_real fgs_fitness_contradiction(const fgs_fitness *f, const fgs_pose *pose);
 
+/* Beam stride so that at most `beams` returned beams are used. */
+FGS_API uint16_t fgs_fitness_stride(const fgs_scan *scan, uint16_t beams);
+/* fgs_fitness_eval as the GA's fitness callback (ctx: the fgs_fitness). */
+FGS_API int32_t fgs_fitness_ga_cb(void *ctx, const fgs_pose *pose);
+
 #endif /* FGS_FITNESS_H */

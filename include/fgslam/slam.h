@@ -20,8 +20,16 @@
  * the jumped value re-anchors the odometry there (a reset of the robot's
  * counters), so one bad packet never blocks the updates that follow.
  *
- * Memory: the caller's buffer holds the grid (1.5 bytes a cell) and the
- * keyframes (about 2 * FGS_MAX_BEAMS + 160 bytes each).
+ * Keyframes: every scan is registered and gets a pose, but only a scan
+ * after the robot moved keyframe_m or turned keyframe_rad since the last
+ * keyframe (or whose registration moved it loop.snap_m off the odometry's
+ * prediction) is stored and written into the map. Every other scan's pose
+ * is kept relative to its keyframe (step info anchor_id, anchor_rel), so a
+ * loop correction moves it too: fgs_slam_scan_pose gives its final pose.
+ *
+ * Memory: the caller's buffer holds the grid (1.5 bytes a cell), the
+ * keyframe store (fgs_kf_bytes_needed: about 2 * FGS_MAX_BEAMS + 260 bytes
+ * each) and the pose graph's nodes (44 bytes a keyframe).
  */
 #ifndef FGS_SLAM_H
 #define FGS_SLAM_H
@@ -31,6 +39,7 @@
 #include "ga.h"
 #include "graph.h"
 #include "grid.h"
+#include "keyframes.h"
 #include "loop.h"
 #include "predictor.h"
 
@@ -38,7 +47,9 @@ typedef struct fgs_slam_config {
     int32_t map_width;          /* cells */
     int32_t map_height;
     fgs_real resolution_m;
-    uint16_t keyframes;         /* keyframe ring capacity (oldest overwritten) */
+    uint32_t keyframes;         /* keyframe store capacity (full: fgs_kf_thin's policy, never overwritten) */
+    fgs_real keyframe_m;        /* a scan becomes a keyframe when the robot moved this far ... */
+    fgs_real keyframe_rad;      /* ... or turned this much since the last keyframe */
     uint32_t seed;              /* GA random seed */
     bool odometry_only;         /* map at the odometry poses, no search */
     bool zeroed_buffer;         /* the caller's buffer is all zero (static or calloc): init skips clearing it */
@@ -89,26 +100,6 @@ typedef struct fgs_slam_config {
     fgs_loop_config loop;
 } fgs_slam_config;
 
-typedef struct fgs_keyframe {
-    uint32_t id;                /* scan index since init */
-    fgs_pose pose;              /* current estimate (corrected after a loop) */
-    fgs_pose odom;              /* odometry pose the scan came with */
-    int64_t stamp_us;
-    uint16_t generations;       /* GA terminating generation */
-    int32_t fitness;
-    uint16_t elite_count;
-    fgs_ga_chromosome elite[FGS_KEYFRAME_ELITE]; /* terminating generation's best */
-    fgs_pose rel_prev;          /* pose in the previous keyframe's frame, as registered */
-    fgs_real path_m;            /* path length from the first keyframe */
-    fgs_real heading_sum_rad;   /* summed heading changes (unwrapped), thesis 3.5.3 */
-    uint16_t count;             /* scan geometry */
-    fgs_real angle_min_rad;
-    fgs_real angle_step_rad;
-    fgs_real range_max_m;
-    fgs_pose mount;
-    uint16_t *range_mm;         /* count ranges, inside the caller's buffer */
-} fgs_keyframe;
-
 typedef struct fgs_slam_step_info {
     uint32_t id;                /* scan index */
     fgs_pose pose;              /* registered pose */
@@ -122,6 +113,9 @@ typedef struct fgs_slam_step_info {
     bool recovery_tried;        /* the regular match was poor */
     bool recovered;             /* the recovery search's pose was taken */
     bool map_skipped;           /* the scan contradicted the map and was not written into it */
+    bool keyframe;              /* the scan became a keyframe (and went into the map) */
+    uint32_t anchor_id;         /* the keyframe this scan's pose is kept relative to ... */
+    fgs_pose anchor_rel;        /* ... and the pose in that keyframe's frame: fgs_slam_scan_pose */
     fgs_grid_update_stats map;  /* what the map update did */
     fgs_loop_event loop;        /* loop closure this scan */
 } fgs_slam_step_info;
@@ -141,24 +135,25 @@ typedef enum fgs_loop_phase {
 /* Loop-closure state, see loop.h. */
 typedef struct fgs_slam_loop {
     fgs_graph graph;
-    fgs_graph_nodes nodes;      /* relaxation work copy of the keyframe poses */
-    fgs_grid local;             /* local map a loop is verified in */
-    uint8_t local_mem[FGS_LOOP_MAP_BYTES];
-    fgs_scan scan;              /* a keyframe's scan, rebuilt for the grid */
+    fgs_graph_nodes nodes;      /* relaxation work copy of the keyframe poses (caller's buffer) */
+    fgs_fitness fitness;        /* the loop's own fitness objects: the registration's stay as they were */
+    fgs_fitness coarse;
+    fgs_pose samples[FGS_GA_MAX_POP];
     fgs_loop_phase phase;
     uint16_t sweeps_left;
-    uint16_t cursor;            /* backward correction / rebuild position (ring order) */
-    uint16_t loop_from;         /* node indices of the loop being corrected */
-    uint16_t loop_to;
-    uint32_t rebuild_last_id;   /* next keyframe id the rebuild looks at */
-    uint32_t rebuild_top_id;    /* newest keyframe when the rebuild began (newer ones are in already) */
+    uint32_t cursor;            /* backward correction position (node index) */
+    uint32_t loop_from;         /* node indices of the loop being corrected */
+    uint32_t loop_to;
+    uint32_t rebuild_next;      /* next keyframe index the rebuild looks at (FGS_KF_NONE: pass done) */
+    uint32_t rebuild_top;       /* newest keyframe index when the rebuild began (newer ones are in already) */
     uint8_t rebuild_pass;       /* 0: near the robot, 1: the rest */
     fgs_pose rebuild_center;
     bool pending;
     uint32_t pending_scan;
     uint32_t pending_match;
     fgs_pose pending_correction;
-    uint32_t last_verify;
+    uint32_t last_verify;       /* keyframes_seen at the last verification */
+    uint32_t keyframes_seen;    /* keyframes since init */
     fgs_loop_stats stats;
 } fgs_slam_loop;
 
@@ -171,10 +166,9 @@ typedef struct fgs_slam {
     fgs_ga_workspace ga;
     fgs_rng rng;
     fgs_pose samples[FGS_GA_MAX_POP];
-    fgs_keyframe *keyframes;    /* ring inside the caller's buffer */
-    uint16_t kf_capacity;
-    uint16_t kf_count;
-    uint16_t kf_head;           /* index of the newest */
+    fgs_kf_store kf;            /* every keyframe, inside the caller's buffer */
+    uint32_t kf_refused;        /* keyframes not stored: the store was full and nothing in it covered */
+    uint32_t last_kf_id;        /* the newest keyframe's id (the anchor of the scans after it) */
     uint32_t scans;             /* scans accepted */
     fgs_pose pose;              /* last registered pose */
     fgs_pose last_odom;
@@ -183,6 +177,11 @@ typedef struct fgs_slam {
     bool jump_pending;
     uint32_t rejected;          /* updates refused for absurd odometry */
     fgs_slam_step_info last;
+    /* scratch of the registration and the loop closure alike, each renders
+     * it before use: a local map of a few keyframes, and a keyframe's scan */
+    fgs_grid local;
+    uint8_t local_mem[FGS_LOOP_MAP_BYTES];
+    fgs_scan scan;
     fgs_slam_loop loop;
 } fgs_slam;
 
@@ -196,9 +195,15 @@ FGS_API fgs_result fgs_slam_update(fgs_slam *s, const fgs_pose *odom, const fgs_
 FGS_API const fgs_grid *fgs_slam_map(const fgs_slam *s);
 /* Details of the last accepted update. */
 FGS_API const fgs_slam_step_info *fgs_slam_last_step(const fgs_slam *s);
-/* Keyframes still in the ring, 0 = oldest. NULL past the end. */
-FGS_API uint16_t fgs_slam_keyframe_count(const fgs_slam *s);
-FGS_API const fgs_keyframe *fgs_slam_keyframe(const fgs_slam *s, uint16_t i);
+/* Keyframes in the store, 0 = oldest. NULL past the end. */
+FGS_API uint32_t fgs_slam_keyframe_count(const fgs_slam *s);
+FGS_API const fgs_keyframe *fgs_slam_keyframe(const fgs_slam *s, uint32_t i);
+/* The current (corrected) pose of a scan from its step info's anchor_id and
+ * anchor_rel: the anchor keyframe's pose composed with the relative pose.
+ * FGS_ERR_STATE when the store no longer holds that keyframe (thinned): the
+ * caller keeps the pose it had. */
+FGS_API fgs_result fgs_slam_scan_pose(const fgs_slam *s, uint32_t anchor_id, const fgs_pose *anchor_rel,
+                                      fgs_pose *out);
 /* Runs any loop correction and map rebuild still pending to the end (before
  * saving or exporting the map, or at the end of a log). */
 FGS_API void fgs_slam_finish(fgs_slam *s);
