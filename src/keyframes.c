@@ -163,50 +163,64 @@ bool fgs_kf_query_next(const fgs_kf_store *st, fgs_kf_query *q, uint32_t *index)
     }
 }
 
-/* How many other keyframes, not already dropped, cover keyframe i's place
- * (counted up to FGS_KF_THIN_COVER). */
-static uint32_t cover(const fgs_kf_store *st, uint32_t i)
+enum { KEEP = 0, DROP = 1, PIN = 2 }; /* fgs_keyframe.thin during a pass */
+
+/* Keyframe i is covered by `need` others, not dropped, within radius and
+ * FGS_KF_THIN_ANGLE_RAD of it: then those are pinned (kept this pass, so
+ * that what covers a dropped keyframe stays) and true. */
+static bool covered(fgs_kf_store *st, uint32_t i, fgs_real radius, uint32_t need)
 {
     fgs_kf_query q;
-    uint32_t j, n = 0;
+    uint32_t j, n = 0, by[FGS_KF_THIN_COVER];
     const fgs_keyframe *k = &st->kf[i];
-    fgs_kf_query_start(st, &k->pose, FGS_KF_THIN_RADIUS_M, &q);
-    while (n < FGS_KF_THIN_COVER && fgs_kf_query_next(st, &q, &j)) {
-        if (j != i && !st->kf[j].thin &&
+    fgs_kf_query_start(st, &k->pose, radius, &q);
+    while (n < need && fgs_kf_query_next(st, &q, &j)) {
+        if (j != i && st->kf[j].thin != DROP &&
             fgs_abs(fgs_angle_wrap(st->kf[j].pose.theta - k->pose.theta)) <= FGS_KF_THIN_ANGLE_RAD) {
-            n++;
+            by[n++] = j;
         }
     }
-    return n;
+    if (n < need) return false;
+    for (j = 0; j < n; j++) st->kf[by[j]].thin = PIN;
+    return true;
 }
 
 uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest,
                      void (*dropped)(void *ctx, const fgs_keyframe *removed, const fgs_keyframe *successor),
                      void *ctx)
 {
-    uint32_t i, w = 0, done = 0;
+    /* passes, mildest first: a place seen by FGS_KF_THIN_COVER others
+     * within FGS_KF_THIN_RADIUS_M; then a path at twice, four times the
+     * spacing (one neighbour kept within 2 or 4 x that radius: the laser
+     * reaches metres, so the map the dropped one drew is drawn again) */
+    static const uint8_t scale[3] = {1, 2, 4};
+    static const uint8_t need[3] = {FGS_KF_THIN_COVER, 1, 1};
+    uint32_t i, w = 0, done = 0, pass;
     fgs_pose carry = {0, 0, 0};
     bool carrying = false;
     if (st->count < keep_newest + 2) {
         return 0;
     }
-    for (i = 0; i < st->count; i++) {
-        st->kf[i].thin = false;
-    }
-    /* mark, oldest first (the first keyframe anchors the map frame) */
-    for (i = 1; done < want && i + keep_newest < st->count; i++) {
-        if (cover(st, i) >= FGS_KF_THIN_COVER) {
-            st->kf[i].thin = true;
-            done++;
+    for (pass = 0; pass < 3 && done == 0; pass++) {
+        for (i = 0; i < st->count; i++) {
+            st->kf[i].thin = KEEP;
+        }
+        /* oldest first (the first keyframe anchors the map frame) */
+        for (i = 1; done < want && i + keep_newest < st->count; i++) {
+            if (st->kf[i].thin == KEEP &&
+                covered(st, i, FGS_MUL(FGS_I(scale[pass]), FGS_KF_THIN_RADIUS_M), need[pass])) {
+                st->kf[i].thin = DROP;
+                done++;
+            }
         }
     }
     /* compact in one pass, swapping whole structs so that each keeps its
      * range storage; a successor takes over the chain edges dropped before it */
     for (i = 0; i < st->count; i++) {
         fgs_keyframe *k = &st->kf[i];
-        if (k->thin) {
+        if (k->thin == DROP) {
             uint32_t s = i + 1;
-            while (st->kf[s].thin) s++; /* the newest is never marked */
+            while (st->kf[s].thin == DROP) s++; /* the newest is never dropped */
             if (dropped != NULL) dropped(ctx, k, &st->kf[s]);
             if (carrying) {
                 fgs_pose_compose(&carry, &k->rel_prev, &carry);

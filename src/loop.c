@@ -23,7 +23,7 @@ void fgs_loop_config_default(fgs_loop_config *cfg)
     cfg->ambiguity = FGS_R(0.97);
     cfg->agree_m = FGS_R(0.10);
     cfg->agree_rad = FGS_DEG(2.0);
-    cfg->min_correction_m = FGS_R(0.08);
+    cfg->min_correction_m = FGS_R(0.04);
     cfg->min_correction_rad = FGS_DEG(0.8);
     cfg->weight = FGS_I(2);
     cfg->joint_keyframes = 6;

@@ -127,8 +127,9 @@ static bool pose_bad(const fgs_pose *p)
 
 /* Share of the store that one thinning pass frees when it is full: a pass
  * costs O(keyframes), so it runs seldom. */
-#define THIN_SHARE 16
-/* The newest keyframes are never thinned: loop closure's recent map. */
+#define THIN_SHARE 8
+/* The newest keyframes (a quarter of the store, at most this many) are
+ * never thinned: the registration's and loop closure's recent map. */
 #define THIN_KEEP_NEWEST 64
 
 /* Stores the scan as the newest keyframe at s->pose. False when the store
@@ -140,7 +141,9 @@ static bool store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
     uint16_t i;
     if (prev != NULL && fgs_kf_count(&s->kf) == s->kf.capacity) {
         if (s->loop.phase != FGS_LOOP_IDLE ||
-            fgs_kf_thin(&s->kf, s->kf.capacity / THIN_SHARE + 1, THIN_KEEP_NEWEST, fgs_slam_loop_dropped, s) == 0) {
+            fgs_kf_thin(&s->kf, s->kf.capacity / THIN_SHARE + 1,
+                        s->kf.capacity / 4 < THIN_KEEP_NEWEST ? s->kf.capacity / 4 : THIN_KEEP_NEWEST,
+                        fgs_slam_loop_dropped, s) == 0) {
             s->kf_refused++; /* a rebuild or relaxation holds keyframe indices: no thinning under way */
             return false;
         }

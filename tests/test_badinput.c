@@ -680,6 +680,7 @@ static void test_map_full_to_its_edge_clips_and_never_writes_outside(void **stat
     uint8_t *snap;
     size_t cap, len;
     fgs_snapshot_meta m = {0, 1, 0};
+    int keyframes = 0;
     (void)state;
     /* a 3 m square map in an 8 x 6 m room: every scan reaches past the edge,
      * and the robot drives out of the map, turning round once */
@@ -687,9 +688,12 @@ static void test_map_full_to_its_edge_clips_and_never_writes_outside(void **stat
     for (i = 0; i < 40; i++) {
         double x = -2.0 + 0.1 * i;
         assert_int_equal(feed(x, -1.0, 0.157 * i, 1000000 + 200000 * (int64_t)i), FGS_OK);
-        assert_true(fgs_slam_last_step(&slam)->map.beams_clipped > 0);
+        /* only keyframes go into the map; each of them reaches past its edge */
+        assert_true(!fgs_slam_last_step(&slam)->keyframe || fgs_slam_last_step(&slam)->map.beams_clipped > 0);
+        keyframes += fgs_slam_last_step(&slam)->keyframe;
         guards_intact();
     }
+    assert_true(keyframes >= 10); /* turning 9 deg a step: a keyframe every second step */
     g = fgs_slam_map(&slam);
     assert_int_equal(g->seen_min_x, 0);
     assert_int_equal(g->seen_min_y, 0);

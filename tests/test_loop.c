@@ -19,6 +19,8 @@ static synth_world world;
 static uint8_t *mem;
 static double truth[MAX_STEPS][3];
 static fgs_pose est[MAX_STEPS];
+static uint32_t anchor[MAX_STEPS];
+static fgs_pose anchor_rel[MAX_STEPS];
 static int steps;
 static uint32_t accepted_match[16]; /* matched keyframe of each accepted loop this run */
 static int accepted_n;
@@ -124,8 +126,8 @@ static void move(walker *w, double ds, double dth)
     if (e != NULL && e->verdict != FGS_LOOP_ACCEPTED && e->matched_id < (uint32_t)steps && getenv("FGS_TEST_VERBOSE")) {
         /* what the correction should have been: the old keyframe's pose (+)
          * the true relative motion (after an acceptance the poses move) */
-        fgs_pose o = fgs_slam_keyframe(&slam, (uint16_t)e->matched_id)->pose;
-        fgs_pose now = fgs_slam_keyframe(&slam, (uint16_t)e->scan_id)->pose, rel, want, corr;
+        fgs_pose o = fgs_slam_keyframe(&slam, fgs_kf_find(&slam.kf, e->matched_id))->pose;
+        fgs_pose now = fgs_slam_keyframe(&slam, fgs_kf_find(&slam.kf, e->scan_id))->pose, rel, want, corr;
         const double *t = truth[e->matched_id];
         double dx = w->tx - t[0], dy = w->ty - t[1], c0 = cos(t[2]), s0 = sin(t[2]);
         rel.x = FGS_FROM_DOUBLE(c0 * dx + s0 * dy);
@@ -136,6 +138,8 @@ static void move(walker *w, double ds, double dth)
         print_message("      true correction %.3f %.3f %.2f deg\n", FGS_TO_DOUBLE(corr.x), FGS_TO_DOUBLE(corr.y),
                       FGS_TO_DOUBLE(corr.theta) * 57.3);
     }
+    anchor[steps] = fgs_slam_last_step(&slam)->anchor_id;
+    anchor_rel[steps] = fgs_slam_last_step(&slam)->anchor_rel;
     truth[steps][0] = w->tx;
     truth[steps][1] = w->ty;
     truth[steps][2] = w->tt;
@@ -157,15 +161,13 @@ static double mean_m, mean_deg;
 static void revisit_error(int gap, double *worst_m, double *worst_deg, int *pairs)
 {
     int i, j;
-    const fgs_keyframe *k0 = fgs_slam_keyframe(&slam, 0);
     *worst_m = *worst_deg = 0;
     *pairs = 0;
     mean_m = mean_deg = 0;
-    assert_int_equal(fgs_slam_keyframe_count(&slam), steps);
+    assert_true(fgs_slam_keyframe_count(&slam) < (uint32_t)steps); /* keyframes by motion */
     for (i = 0; i < steps; i++) {
-        est[i] = fgs_slam_keyframe(&slam, (uint16_t)i)->pose;
+        assert_int_equal(fgs_slam_scan_pose(&slam, anchor[i], &anchor_rel[i], &est[i]), FGS_OK);
     }
-    (void)k0;
     for (i = 0; i < steps; i++) {
         for (j = i + gap; j < steps; j++) {
             double dx = truth[j][0] - truth[i][0], dy = truth[j][1] - truth[i][1];

@@ -21,6 +21,8 @@
 static fgs_carmen_record rec;
 static fgs_slam slam;
 static double truth[LOOP_SCANS][3], est[LOOP_SCANS][3];
+static uint32_t anchor[LOOP_SCANS];
+static fgs_pose anchor_rel[LOOP_SCANS];
 
 static double wrap(double a) { return atan2(sin(a), cos(a)); }
 
@@ -86,7 +88,7 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
      * cells (40 m a side from it) scans near the far end were cut at the
      * map edge and the excerpt drifted metres before its loop */
     cfg.map_width = cfg.map_height = 2048;
-    cfg.keyframes = (uint16_t)scans;
+    cfg.keyframes = (uint32_t)scans;
     cfg.odometry_only = odometry_only;
     cfg.seed = ga_seed;
     cfg.loop.enabled = loops;
@@ -116,6 +118,8 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
         }
         clipped += fgs_slam_last_step(&slam)->map.beams_clipped;
         used += fgs_slam_last_step(&slam)->map.beams_used;
+        anchor[n] = fgs_slam_last_step(&slam)->anchor_id;
+        anchor_rel[n] = fgs_slam_last_step(&slam)->anchor_rel;
         est[n][0] = FGS_TO_DOUBLE(out.x);
         est[n][1] = FGS_TO_DOUBLE(out.y);
         est[n][2] = FGS_TO_DOUBLE(out.theta);
@@ -124,13 +128,15 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
     fgs_carmen_close(r);
     fgs_slam_finish(&slam);
     {
-        /* the final (possibly corrected) poses */
+        /* the final (possibly corrected) poses: each scan's keyframe's
+         * composed with the scan's pose relative to it */
         int i;
         for (i = 0; i < n; i++) {
-            const fgs_keyframe *k = fgs_slam_keyframe(&slam, (uint16_t)i);
-            est[i][0] = FGS_TO_DOUBLE(k->pose.x);
-            est[i][1] = FGS_TO_DOUBLE(k->pose.y);
-            est[i][2] = FGS_TO_DOUBLE(k->pose.theta);
+            fgs_pose p;
+            assert_int_equal(fgs_slam_scan_pose(&slam, anchor[i], &anchor_rel[i], &p), FGS_OK);
+            est[i][0] = FGS_TO_DOUBLE(p.x);
+            est[i][1] = FGS_TO_DOUBLE(p.y);
+            est[i][2] = FGS_TO_DOUBLE(p.theta);
         }
     }
     free(mem);

@@ -22,7 +22,7 @@ static void start(int keyframes)
     fgs_slam_config cfg;
     fgs_slam_config_default(&cfg);
     cfg.map_width = cfg.map_height = 400;
-    cfg.keyframes = (uint16_t)keyframes;
+    cfg.keyframes = (uint32_t)keyframes;
     mem_bytes = fgs_slam_bytes_needed(&cfg);
     free(mem);
     mem = malloc(mem_bytes);
@@ -120,7 +120,9 @@ static void test_registration_beats_drifting_odometry(void **state)
     run_walk(181, &pe, &ae, &oe);
     assert_true(pe < 0.06);
     assert_true(ae < 1.0);
-    assert_int_equal(fgs_slam_keyframe_count(&slam), 1 + 2 * (15 + 3) + 2 * (8 + 3));
+    assert_int_equal(slam.scans, 1 + 2 * (15 + 3) + 2 * (8 + 3));
+    /* 0.3 m steps: a keyframe every other step or so (0.5 m / 15 deg) */
+    assert_true(fgs_slam_keyframe_count(&slam) >= 20 && fgs_slam_keyframe_count(&slam) <= 40);
 }
 
 /* Thesis test 1: the robot is pushed (0.5 m aside, turned 30 deg) and the
@@ -318,39 +320,79 @@ static void test_absurd_odometry_is_rejected_and_map_kept(void **state)
     jump.x = FGS_FROM_DOUBLE(NAN);
     assert_int_equal(fgs_slam_update(&slam, &jump, &scan, NULL), FGS_ERR_RANGE);
     assert_memory_equal(copy, slam.grid.cells, gbytes);
-    assert_int_equal(fgs_slam_keyframe_count(&slam), 2);
+    assert_int_equal(slam.scans, 2);
     free(copy);
     /* a spike: the next reading near the old odometry goes on from it */
     step(&w, 0.3, 0.1);
     assert_int_equal(feed(&w, 181, 3000000), FGS_OK);
-    assert_int_equal(fgs_slam_keyframe_count(&slam), 3);
+    assert_int_equal(slam.scans, 3);
     /* a reset: two readings near the jumped value; the second re-anchors */
     w.ox += 4000.0;
     step(&w, 0.2, 0.0);
     assert_int_equal(feed(&w, 181, 4000000), FGS_ERR_RANGE);
     step(&w, 0.2, 0.0);
     assert_int_equal(feed(&w, 181, 5000000), FGS_OK);
-    assert_int_equal(fgs_slam_keyframe_count(&slam), 4);
+    assert_int_equal(slam.scans, 4);
     assert_int_equal(slam.rejected, 3);
 }
 
-static void test_keyframe_ring_keeps_the_newest(void **state)
+/* Keyframes by motion: 0.1 m steps make a keyframe about every fifth scan;
+ * every scan's pose, kept relative to its keyframe, is the pose returned. */
+static void test_keyframes_by_motion_and_every_pose_kept(void **state)
 {
     walk w = {0, 0, 0, 0, 0, 0};
     int i;
+    uint32_t k, kf;
     (void)state;
     synth_clear(&world);
     synth_room(&world, 8.0, 6.0);
-    start(4);
-    for (i = 0; i < 7; i++) {
+    start(64);
+    for (i = 0; i < 21; i++) {
+        fgs_pose got, out;
+        const fgs_slam_step_info *si;
         assert_int_equal(feed(&w, 181, 1000000 * (i + 1)), FGS_OK);
-        step(&w, 0.1, 0.02);
+        si = fgs_slam_last_step(&slam);
+        assert_int_equal(si->keyframe, fgs_slam_keyframe(&slam, fgs_slam_keyframe_count(&slam) - 1)->id ==
+                                           (uint32_t)i);
+        out = si->pose;
+        assert_int_equal(fgs_slam_scan_pose(&slam, si->anchor_id, &si->anchor_rel, &got), FGS_OK);
+        assert_float_equal(FGS_TO_DOUBLE(got.x), FGS_TO_DOUBLE(out.x), 1e-4);
+        assert_float_equal(FGS_TO_DOUBLE(got.y), FGS_TO_DOUBLE(out.y), 1e-4);
+        step(&w, 0.1, 0.0);
     }
-    assert_int_equal(fgs_slam_keyframe_count(&slam), 4);
-    assert_int_equal(fgs_slam_keyframe(&slam, 0)->id, 3);
-    assert_int_equal(fgs_slam_keyframe(&slam, 3)->id, 6);
-    assert_null(fgs_slam_keyframe(&slam, 4));
-    assert_int_equal(fgs_slam_keyframe(&slam, 3)->range_mm[90], scan.range_mm[90]);
+    kf = fgs_slam_keyframe_count(&slam);
+    print_message("21 scans 0.1 m apart: %u keyframes\n", (unsigned)kf);
+    assert_true(kf >= 4 && kf <= 7);
+    for (k = 1; k < kf; k++) {
+        assert_true(fgs_slam_keyframe(&slam, k)->id > fgs_slam_keyframe(&slam, k - 1)->id);
+    }
+    assert_null(fgs_slam_keyframe(&slam, kf));
+}
+
+/* A full store is thinned where keyframes cover each other, never
+ * overwritten: the first keyframe stays, the newest is the last scan's. */
+static void test_full_store_thins_and_never_overwrites(void **state)
+{
+    walk w = {0, 0, 0, 0, 0, 0};
+    int i;
+    uint32_t n;
+    (void)state;
+    synth_clear(&world);
+    synth_room(&world, 8.0, 6.0);
+    start(16);
+    /* back and forth over the same 2 m: 0.6 m steps, each a keyframe */
+    for (i = 0; i < 60; i++) {
+        assert_int_equal(feed(&w, 181, 1000000 * (i + 1)), FGS_OK);
+        step(&w, (i / 3) % 2 ? -0.6 : 0.6, 0.0);
+    }
+    n = fgs_slam_keyframe_count(&slam);
+    print_message("60 scans, store of 16: %u keyframes, %u thinned, %u refused\n", (unsigned)n,
+                  (unsigned)slam.kf.thinned, (unsigned)slam.kf_refused);
+    assert_true(n <= 16);
+    assert_true(slam.kf.thinned > 0);
+    assert_int_equal(fgs_slam_keyframe(&slam, 0)->id, 0);
+    assert_int_equal(fgs_slam_keyframe(&slam, n - 1)->id, slam.last_kf_id);
+    assert_true(slam.last_kf_id >= 50); /* keyframes went on being added */
 }
 
 static void test_init_checks_buffer_and_config(void **state)
@@ -396,7 +438,8 @@ int main(void)
         cmocka_unit_test_teardown(test_a_jump_onto_older_map_is_not_taken_for_a_push, teardown),
         cmocka_unit_test_teardown(test_scan_geometry_comes_from_the_scan, teardown),
         cmocka_unit_test_teardown(test_absurd_odometry_is_rejected_and_map_kept, teardown),
-        cmocka_unit_test_teardown(test_keyframe_ring_keeps_the_newest, teardown),
+        cmocka_unit_test_teardown(test_keyframes_by_motion_and_every_pose_kept, teardown),
+        cmocka_unit_test_teardown(test_full_store_thins_and_never_overwrites, teardown),
         cmocka_unit_test_teardown(test_init_checks_buffer_and_config, teardown),
         cmocka_unit_test_teardown(test_odometry_only_maps_at_odometry, teardown),
     };

@@ -77,9 +77,6 @@
 #if !defined(FGS_GRAPH_MAX_EDGES)
 #define FGS_GRAPH_MAX_EDGES 512 /* loop edges: 32 bytes each */
 #endif
-#if !defined(FGS_GRAPH_MAX_NODES)
-#define FGS_GRAPH_MAX_NODES 2048 /* keyframes the relaxation handles: 40 bytes each */
-#endif
 #if !defined(FGS_LOOP_MAP_CELLS)
 #define FGS_LOOP_MAP_CELLS 256 /* side of the local map loops are verified in: 1.6 bytes/cell */
 #endif

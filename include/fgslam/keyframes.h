@@ -19,10 +19,14 @@
  * poses move (a loop correction) fgs_kf_reindex rebuilds it, O(count).
  *
  * A full store is never overwritten. fgs_kf_thin drops keyframes whose
- * place other keyframes cover (at least FGS_KF_THIN_COVER others within
- * FGS_KF_THIN_RADIUS_M and FGS_KF_THIN_ANGLE_RAD): the map they drew is
- * drawn by those others too. When no keyframe is covered that well the store
- * stays full and the caller counts the keyframes it could not add.
+ * place other keyframes cover, oldest first: first those with at least
+ * FGS_KF_THIN_COVER others within FGS_KF_THIN_RADIUS_M and
+ * FGS_KF_THIN_ANGLE_RAD (a place visited again and again), else those with
+ * one within twice, then four times that radius (a path kept at a coarser
+ * spacing); what covers a dropped keyframe is kept. The map they drew is
+ * drawn by those others too. The first keyframe and the newest keep_newest
+ * are never dropped; when nothing can be, the store stays full and the
+ * caller counts the keyframes it could not add.
  *
  * Memory: fgs_kf_bytes_needed(n) = n * (sizeof(fgs_keyframe) + 2 *
  * FGS_MAX_BEAMS + 8) + slack: about 1.7 KiB a keyframe at the defaults.
@@ -58,7 +62,7 @@ typedef struct fgs_keyframe {
     fgs_real range_max_m;
     fgs_pose mount;
     uint16_t *range_mm;         /* count ranges, inside the caller's buffer */
-    bool thin;                  /* fgs_kf_thin's mark */
+    uint8_t thin;               /* fgs_kf_thin's mark */
 } fgs_keyframe;
 
 typedef struct fgs_kf_store {
