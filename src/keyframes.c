@@ -205,12 +205,18 @@ uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest,
         for (i = 0; i < st->count; i++) {
             st->kf[i].thin = KEEP;
         }
-        /* oldest first (the first keyframe anchors the map frame) */
-        for (i = 1; done < want && i + keep_newest < st->count; i++) {
-            if (st->kf[i].thin == KEEP &&
-                covered(st, i, FGS_MUL(FGS_I(scale[pass]), FGS_KF_THIN_RADIUS_M), need[pass])) {
-                st->kf[i].thin = DROP;
-                done++;
+        /* spread over the run: every stride-th candidate first, so that no
+         * one place loses most of its keyframes, then the rest in order
+         * (never the first keyframe: it anchors the map frame) */
+        uint32_t stride = (st->count - keep_newest) / (want + 1), sweep;
+        for (sweep = 0; sweep < 2; sweep++) {
+            uint32_t by = sweep == 0 && stride > 1 ? stride : 1;
+            for (i = by; done < want && i + keep_newest < st->count; i += by) {
+                if (st->kf[i].thin == KEEP &&
+                    covered(st, i, FGS_MUL(FGS_I(scale[pass]), FGS_KF_THIN_RADIUS_M), need[pass])) {
+                    st->kf[i].thin = DROP;
+                    done++;
+                }
             }
         }
     }

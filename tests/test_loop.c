@@ -21,6 +21,7 @@ static double truth[MAX_STEPS][3];
 static fgs_pose est[MAX_STEPS];
 static uint32_t anchor[MAX_STEPS];
 static fgs_pose anchor_rel[MAX_STEPS];
+static fgs_pose registered[MAX_STEPS];
 static int steps;
 static uint32_t accepted_match[16]; /* matched keyframe of each accepted loop this run */
 static int accepted_n;
@@ -28,6 +29,7 @@ static int blind; /* scans after the first registered with a match of 0 (an empt
 static double range_m = 25;
 static int32_t map_cells = 800; /* 40 m, centred on the first pose */
 static uint32_t run_seed = 1;
+static uint32_t store_capacity = MAX_STEPS; /* keyframe store */
 
 /* One run's figures, for the median over GA seeds: a single run is one
  * draw of the GA (a loop accepted at one seed is missed at another). */
@@ -73,7 +75,7 @@ static void start(bool loops)
     size_t n;
     fgs_slam_config_default(&cfg);
     cfg.map_width = cfg.map_height = map_cells;
-    cfg.keyframes = MAX_STEPS;
+    cfg.keyframes = store_capacity;
     cfg.seed = run_seed;
     accepted_n = 0;
     blind = 0;
@@ -140,6 +142,7 @@ static void move(walker *w, double ds, double dth)
     }
     anchor[steps] = fgs_slam_last_step(&slam)->anchor_id;
     anchor_rel[steps] = fgs_slam_last_step(&slam)->anchor_rel;
+    registered[steps] = fgs_slam_last_step(&slam)->pose;
     truth[steps][0] = w->tx;
     truth[steps][1] = w->ty;
     truth[steps][2] = w->tt;
@@ -166,7 +169,13 @@ static void revisit_error(int gap, double *worst_m, double *worst_deg, int *pair
     mean_m = mean_deg = 0;
     assert_true(fgs_slam_keyframe_count(&slam) < (uint32_t)steps); /* keyframes by motion */
     for (i = 0; i < steps; i++) {
-        assert_int_equal(fgs_slam_scan_pose(&slam, anchor[i], &anchor_rel[i], &est[i]), FGS_OK);
+        if (fgs_slam_scan_pose(&slam, anchor[i], &anchor_rel[i], &est[i]) != FGS_OK) {
+            /* its keyframe was thinned: follow the scan before, as registered */
+            fgs_pose rel;
+            assert_true(i > 0 && store_capacity < MAX_STEPS);
+            fgs_pose_between(&registered[i - 1], &registered[i], &rel);
+            fgs_pose_compose(&est[i - 1], &rel, &est[i]);
+        }
     }
     for (i = 0; i < steps; i++) {
         for (j = i + gap; j < steps; j++) {
@@ -286,6 +295,67 @@ static void test_square_loop_closes(void **state)
     assert_true(median(o, WORST_DEG) < 2.0);
 }
 
+/* Share of the first keyframe's end points on or next to an occupied cell
+ * of the final map, at its final pose: is the first room still mapped? */
+static double first_room_share(void)
+{
+    static fgs_scan ks;
+    const fgs_keyframe *k = fgs_slam_keyframe(&slam, 0);
+    const fgs_grid *g = fgs_slam_map(&slam);
+    double c = cos(FGS_TO_DOUBLE(k->pose.theta)), sn = sin(FGS_TO_DOUBLE(k->pose.theta));
+    int i, hit = 0, all = 0;
+    fgs_kf_scan(k, &ks);
+    for (i = 0; i < ks.count; i++) {
+        double a = FGS_TO_DOUBLE(ks.angle_min_rad) + i * FGS_TO_DOUBLE(ks.angle_step_rad), r = ks.range_mm[i] / 1000.0;
+        int32_t ix, iy;
+        int dx, dy, on = 0;
+        if (ks.range_mm[i] == FGS_RANGE_NONE) continue;
+        if (!fgs_grid_world_to_cell(g, FGS_FROM_DOUBLE(FGS_TO_DOUBLE(k->pose.x) + r * (c * cos(a) - sn * sin(a))),
+                                    FGS_FROM_DOUBLE(FGS_TO_DOUBLE(k->pose.y) + r * (sn * cos(a) + c * sin(a))), &ix,
+                                    &iy)) {
+            continue;
+        }
+        for (dy = -1; dy <= 1 && !on; dy++)
+            for (dx = -1; dx <= 1 && !on; dx++) on = fgs_grid_state(g, ix + dx, iy + dy) == FGS_CELL_OCCUPIED;
+        hit += on;
+        all++;
+    }
+    return all > 0 ? (double)hit / all : 0;
+}
+
+/* The square loop with a keyframe store of 80 where the walk makes about
+ * 150 keyframes: the store is thinned (never overwritten), the first
+ * room is still in the final map, and the loop back to it still closes. */
+static int reset_store(void **state)
+{
+    store_capacity = MAX_STEPS;
+    return teardown(state);
+}
+
+static void test_small_store_keeps_the_first_room_and_closes(void **state)
+{
+    outcome o[SEEDS];
+    int i;
+    (void)state;
+    store_capacity = 80;
+    for (i = 0; i < SEEDS; i++) {
+        double share;
+        run_seed = loopdiag_first_seed() + (uint32_t)i;
+        square_run(&o[i]);
+        share = first_room_share();
+        print_message("small store, seed %u: %u keyframes kept, %u thinned, %u refused; first room %.3f mapped\n",
+                      (unsigned)run_seed, (unsigned)fgs_slam_keyframe_count(&slam), (unsigned)slam.kf.thinned,
+                      (unsigned)slam.kf_refused, share);
+        assert_true(slam.kf.thinned > 0);
+        assert_true(fgs_slam_keyframe_count(&slam) <= 80);
+        assert_int_equal(fgs_slam_keyframe(&slam, 0)->id, 0);
+        assert_true(share >= 0.9);
+        assert_true(o[i].accepted >= 1);
+    }
+    store_capacity = MAX_STEPS;
+    assert_true(median(o, MEAN_M) < 0.08);
+}
+
 static void eight_run(outcome *o)
 {
     /* two square loops side by side sharing the middle corridor x in [-1, 1] */
@@ -402,6 +472,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_teardown(test_square_loop_closes, teardown),
+        cmocka_unit_test_teardown(test_small_store_keeps_the_first_room_and_closes, reset_store),
         cmocka_unit_test_teardown(test_figure_eight_closes_the_nested_loop, teardown),
         cmocka_unit_test_teardown(test_featureless_corridor_does_not_close_falsely, teardown),
     };

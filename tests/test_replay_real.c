@@ -72,6 +72,50 @@ static int cmp_double(const void *a, const void *b)
     return d < 0 ? -1 : (d > 0 ? 1 : 0);
 }
 
+/* The final map holds every keyframe: at its final pose, the share of a
+ * keyframe's end points that land on an occupied cell or next to one
+ * (mean over the keyframes, and the worst one). */
+static double kf_share_mean, kf_share_worst;
+static void map_holds_keyframes(double *mean, double *worst)
+{
+    static fgs_scan ks;
+    const fgs_grid *g = fgs_slam_map(&slam);
+    uint32_t k, n = fgs_slam_keyframe_count(&slam);
+    *mean = 0;
+    *worst = 1;
+    for (k = 0; k < n; k++) {
+        const fgs_keyframe *kf = fgs_slam_keyframe(&slam, k);
+        int i, hit = 0, all = 0;
+        double c = cos(FGS_TO_DOUBLE(kf->pose.theta)), sn = sin(FGS_TO_DOUBLE(kf->pose.theta)), share;
+        fgs_kf_scan(kf, &ks);
+        for (i = 0; i < ks.count; i++) {
+            double a, r, lx, ly;
+            int32_t ix, iy;
+            if (ks.range_mm[i] == FGS_RANGE_NONE) continue;
+            a = FGS_TO_DOUBLE(ks.mount.theta + ks.angle_min_rad) + i * FGS_TO_DOUBLE(ks.angle_step_rad);
+            r = ks.range_mm[i] / 1000.0;
+            lx = FGS_TO_DOUBLE(ks.mount.x) + r * cos(a);
+            ly = FGS_TO_DOUBLE(ks.mount.y) + r * sin(a);
+            if (!fgs_grid_world_to_cell(g, FGS_FROM_DOUBLE(FGS_TO_DOUBLE(kf->pose.x) + c * lx - sn * ly),
+                                        FGS_FROM_DOUBLE(FGS_TO_DOUBLE(kf->pose.y) + sn * lx + c * ly), &ix, &iy)) {
+                continue;
+            }
+            all++;
+            {
+                /* on the wall: its cell or a neighbour occupied (a wall is
+                 * about a cell thick, and the beams that pass one graze it) */
+                int dx, dy, on = 0;
+                for (dy = -1; dy <= 1 && !on; dy++)
+                    for (dx = -1; dx <= 1 && !on; dx++) on = fgs_grid_state(g, ix + dx, iy + dy) == FGS_CELL_OCCUPIED;
+                hit += on;
+            }
+        }
+        share = all > 0 ? (double)hit / all : 1.0;
+        *mean += share / n;
+        if (share < *worst) *worst = share;
+    }
+}
+
 static int run_n(int scans, bool odometry_only, bool loops, double *m, double *deg)
 {
     fgs_carmen_reader *r = NULL;
@@ -139,6 +183,7 @@ static int run_n(int scans, bool odometry_only, bool loops, double *m, double *d
             est[i][2] = FGS_TO_DOUBLE(p.theta);
         }
     }
+    map_holds_keyframes(&kf_share_mean, &kf_share_worst);
     free(mem);
     if (!odometry_only) {
         assert_true(clipped * 1000 <= used); /* the map holds the excerpt (odometry's skewed long beams may not) */
@@ -210,6 +255,11 @@ static void test_loop_closure_on_the_real_aces_loop(void **state)
         without[i] = revisit_error(LOOP_SCANS);
         assert_int_equal(run_n(LOOP_SCANS, false, true, &local[i], &deg), LOOP_SCANS);
         with[i] = revisit_error(LOOP_SCANS);
+        print_message("ACES seed %u: final map holds the keyframes: %.3f of their end points on occupied cells, "
+                      "worst keyframe %.3f\n",
+                      (unsigned)ga_seed, kf_share_mean, kf_share_worst);
+        assert_true(kf_share_mean >= 0.9);
+        assert_true(kf_share_worst >= 0.5);
         print_message("ACES %d scans, seed %u: revisit error %.4f m with loops (%u loops accepted, %u snaps), %.4f m "
                       "without\n",
                       LOOP_SCANS, (unsigned)ga_seed, with[i], (unsigned)slam.loop.stats.accepted, snapped, without[i]);
