@@ -47,6 +47,8 @@ typedef struct options {
     bool have_seed;
     double max_range_m;
     long keyframes;
+    double keyframe_m;   /* < 0: library default */
+    double keyframe_deg;
     long min_samples;
     const char *fis;     /* Fuzzy Predictor model (FLL), NULL: built-in */
     bool no_loops;
@@ -77,6 +79,8 @@ static void usage(FILE *f)
             "  --seed N            GA random seed\n"
             "  --max-range M       laser maximum range, overriding the log\n"
             "  --keyframes N       keyframe store capacity (default %d)\n"
+            "  --keyframe-dist M   a scan is a keyframe after this much travel (default: the library's)\n"
+            "  --keyframe-angle D  ... or this much turn, degrees (0 and 0: every scan)\n"
             "  --min-samples N     fewest candidate poses per scan, 1..%d (default: the library's)\n"
             "  --fis FILE          Fuzzy Predictor model in FLL (default: the built-in one)\n"
             "  --loops             loop closure on (the default)\n"
@@ -178,6 +182,16 @@ static bool option_value(options *o, const char *a, const char *v)
             fprintf(stderr, "fgslam-replay: --min-samples takes 1..%d, not %s\n", FGS_GA_MAX_POP, v);
             return false;
         }
+    } else if (strcmp(a, "--keyframe-dist") == 0) {
+        if (!parse_double(v, &o->keyframe_m) || o->keyframe_m < 0 || o->keyframe_m > 100) {
+            fprintf(stderr, "fgslam-replay: --keyframe-dist takes 0..100 m, not %s\n", v);
+            return false;
+        }
+    } else if (strcmp(a, "--keyframe-angle") == 0) {
+        if (!parse_double(v, &o->keyframe_deg) || o->keyframe_deg < 0 || o->keyframe_deg > 180) {
+            fprintf(stderr, "fgslam-replay: --keyframe-angle takes 0..180 deg, not %s\n", v);
+            return false;
+        }
     } else if (strcmp(a, "--keyframes") == 0) {
         if (!parse_long(v, &o->keyframes) || o->keyframes < 1 || o->keyframes > 1000000) {
             fprintf(stderr, "fgslam-replay: --keyframes takes 1..1000000, not %s\n", v);
@@ -198,6 +212,8 @@ static int parse_args(int argc, char **argv, options *o)
     o->map_cells = 2048;
     o->resolution_m = 0.05;
     o->keyframes = DEFAULT_KEYFRAMES;
+    o->keyframe_m = -1;
+    o->keyframe_deg = -1;
     o->min_samples = -1;
     o->loop_correction = -1;
     for (i = 1; i < argc; i++) {
@@ -376,6 +392,12 @@ int main(int argc, char **argv)
     }
     if (o.keyframes > 0) {
         scfg.keyframes = (uint32_t)o.keyframes;
+    }
+    if (o.keyframe_m >= 0) {
+        scfg.keyframe_m = FGS_FROM_DOUBLE(o.keyframe_m);
+    }
+    if (o.keyframe_deg >= 0) {
+        scfg.keyframe_rad = FGS_FROM_DOUBLE(o.keyframe_deg * 0.017453292519943295);
     }
     if (o.loops || o.no_loops) {
         scfg.loop.enabled = o.loops;
