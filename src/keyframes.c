@@ -185,9 +185,7 @@ static bool covered(fgs_kf_store *st, uint32_t i, fgs_real radius, uint32_t need
     return true;
 }
 
-uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest,
-                     void (*dropped)(void *ctx, const fgs_keyframe *removed, const fgs_keyframe *successor),
-                     void *ctx)
+uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest, fgs_graph *g)
 {
     /* passes, mildest first: a place seen by FGS_KF_THIN_COVER others
      * within FGS_KF_THIN_RADIUS_M; then a path at twice, four times the
@@ -227,7 +225,11 @@ uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest,
         if (k->thin == DROP) {
             uint32_t s = i + 1;
             while (st->kf[s].thin == DROP) s++; /* the newest is never dropped */
-            if (dropped != NULL) dropped(ctx, k, &st->kf[s]);
+            if (g != NULL) {
+                fgs_pose rel;
+                fgs_pose_between(&k->pose, &st->kf[s].pose, &rel);
+                fgs_graph_reanchor(g, k->id, st->kf[s].id, &rel);
+            }
             if (carrying) {
                 fgs_pose_compose(&carry, &k->rel_prev, &carry);
             } else {

@@ -53,14 +53,6 @@ fgs_result fgs_slam_loop_init(fgs_slam *s, void *nodes, size_t bytes)
     return fgs_graph_nodes_init(&L->nodes, nodes, bytes, s->cfg.keyframes);
 }
 
-void fgs_slam_loop_dropped(void *ctx, const fgs_keyframe *removed, const fgs_keyframe *successor)
-{
-    fgs_slam *s = (fgs_slam *)ctx;
-    fgs_pose rel;
-    fgs_pose_between(&removed->pose, &successor->pose, &rel);
-    fgs_graph_reanchor(&s->loop.graph, removed->id, successor->id, &rel);
-}
-
 static uint32_t kf_count(const fgs_slam *s) { return fgs_kf_count(&s->kf); }
 static fgs_keyframe *kf_at(const fgs_slam *s, uint32_t i) { return fgs_kf_at(&s->kf, i); }
 

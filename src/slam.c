@@ -143,7 +143,7 @@ static bool store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
         if (s->loop.phase != FGS_LOOP_IDLE ||
             fgs_kf_thin(&s->kf, s->kf.capacity / THIN_SHARE + 1,
                         s->kf.capacity / 4 < THIN_KEEP_NEWEST ? s->kf.capacity / 4 : THIN_KEEP_NEWEST,
-                        fgs_slam_loop_dropped, s) == 0) {
+                        &s->loop.graph) == 0) {
             s->kf_refused++; /* a rebuild or relaxation holds keyframe indices: no thinning under way */
             return false;
         }

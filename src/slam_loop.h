@@ -10,8 +10,7 @@ fgs_result fgs_slam_loop_init(fgs_slam *s, void *nodes, size_t bytes);
 /* After the scan is registered (and stored, info->keyframe): loop
  * detection on a new keyframe, and one slice of loop work either way. */
 void fgs_slam_loop_step(fgs_slam *s, const fgs_scan *scan, fgs_slam_step_info *info);
-/* fgs_kf_thin's callback: the pose graph's edges follow a dropped keyframe. */
-void fgs_slam_loop_dropped(void *ctx, const fgs_keyframe *removed, const fgs_keyframe *successor);
+
 /* All pending correction and rebuild work, unbounded. */
 void fgs_slam_loop_finish(fgs_slam *s);
 #endif

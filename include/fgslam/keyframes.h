@@ -36,6 +36,7 @@
 
 #include "common.h"
 #include "ga.h"
+#include "graph.h"
 #include "grid.h"
 
 #define FGS_KF_CELL_M FGS_R(2.0)       /* spatial index cell */
@@ -102,12 +103,10 @@ FGS_API void fgs_kf_reindex(fgs_kf_store *st);
 FGS_API void fgs_kf_query_start(const fgs_kf_store *st, const fgs_pose *at, fgs_real radius_m, fgs_kf_query *q);
 FGS_API bool fgs_kf_query_next(const fgs_kf_store *st, fgs_kf_query *q, uint32_t *index);
 /* Drops up to `want` covered keyframes, never the first nor the newest
- * `keep_newest`; the successor of each takes over its chain edge. Calls
- * dropped(ctx, removed, successor) before each removal (the pose graph
- * re-anchors its edges). Returns how many were dropped. */
-FGS_API uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest,
-                             void (*dropped)(void *ctx, const fgs_keyframe *removed, const fgs_keyframe *successor),
-                             void *ctx);
+ * `keep_newest`; the successor of each takes over its chain edge, and its
+ * loop edges in g (may be NULL) are re-anchored there. Returns how many
+ * were dropped. */
+FGS_API uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest, fgs_graph *g);
 /* A keyframe as a scan (geometry and ranges); out must hold FGS_MAX_BEAMS. */
 FGS_API void fgs_kf_scan(const fgs_keyframe *k, fgs_scan *out);
 /* Adds the end points (hits only) of keyframes [from, to) within radius_m
