@@ -6,6 +6,7 @@
 # one row per replay to $work/runs.txt (a replay that fails or leaves no
 # trajectory scores 99, a lost run) and prints bench/spread.py's summary.
 # Compare builds with: python3 bench/spread.py A/runs.txt B/runs.txt
+# SPREAD_LOGS: the corrected logs to replay (default every shared one).
 # A single run.py row is one draw of a chaotic process; see docs/loops.md.
 set -eu
 cd "$(dirname "$0")/.."
@@ -19,7 +20,7 @@ jobs=${SPREAD_JOBS:-2}
 mkdir -p "$work" "$logs"
 rm -f "$work"/*/row # rows of an earlier run with other seeds
 : >"$work/logs.txt"
-for f in ../shared/data/carmen/*-corrected.log.gz; do
+for f in ${SPREAD_LOGS:-../shared/data/carmen/*-corrected.log.gz}; do
     name=$(basename "$f" .log.gz)
     for level in mild moderate severe; do
         s=1
