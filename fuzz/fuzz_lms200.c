@@ -89,7 +89,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     data += 2;
     size -= 2;
     /* init once (the kernel table costs more than a parse), cleared per input */
-    if (grid.cells == NULL && fgs_grid_init(&grid, grid_mem, sizeof grid_mem, 64, 64, FGS_R(0.1), &origin) != FGS_OK) {
+    if (grid.mem == NULL && fgs_grid_init(&grid, grid_mem, sizeof grid_mem, 64, 64, FGS_R(0.1), &origin) != FGS_OK) {
         abort();
     }
     fgs_grid_clear(&grid);

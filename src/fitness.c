@@ -14,6 +14,33 @@
 #define FRAC(v) ((v) - (fgs_real)(int32_t)(v))
 #endif
 
+/* Reads through the grid's tiles (grid.h): the directory gives a cell's
+ * tile, slot 0 being a tile of zeros. */
+#define TS FGS_GRID_TILE_SHIFT
+#define TM (FGS_GRID_TILE - 1)
+
+static inline const uint8_t *tile_of(const fgs_grid *g, int32_t ix, int32_t iy, int32_t shift)
+{
+    return g->pool + (size_t)g->dir[(size_t)(iy >> shift) * (size_t)g->tiles_x + (size_t)(ix >> shift)] *
+                         FGS_GRID_TILE_BYTES;
+}
+
+static inline size_t cell_local(int32_t ix, int32_t iy) { return ((size_t)(iy & TM) << TS) + (size_t)(ix & TM); }
+
+/* Counter of cell (ix, iy), in the map. */
+static inline uint8_t cell_at(const fgs_grid *g, int32_t ix, int32_t iy)
+{
+    size_t li = cell_local(ix, iy);
+    return (uint8_t)((tile_of(g, ix, iy, TS)[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
+}
+
+/* Byte of the fitness' plane at (ix, iy), in the plane. */
+static inline uint8_t plane_at(const fgs_fitness *f, int32_t ix, int32_t iy)
+{
+    int32_t m = (1 << f->shift) - 1;
+    return tile_of(f->grid, ix, iy, f->shift)[f->plane_off + ((size_t)(iy & m) << f->shift) + (size_t)(ix & m)];
+}
+
 static fgs_result prepare(fgs_fitness *f, const fgs_grid *grid, const fgs_scan *scan, uint16_t stride, bool coarse)
 {
     fgs_real inv_res, ox, oy;
@@ -23,12 +50,14 @@ static fgs_result prepare(fgs_fitness *f, const fgs_grid *grid, const fgs_scan *
     }
     f->coarse = coarse;
     if (coarse) {
-        f->field = grid->coarse_field;
+        f->plane_off = FGS_GRID_TILE_CFIELD;
+        f->shift = TS - FGS_GRID_COARSE_SHIFT;
         f->field_width = grid->coarse_width;
         f->field_height = grid->coarse_height;
         f->cell_m = FGS_MUL(grid->resolution_m, FGS_I(FGS_GRID_COARSE));
     } else {
-        f->field = grid->field;
+        f->plane_off = FGS_GRID_TILE_FIELD;
+        f->shift = TS;
         f->field_width = grid->width;
         f->field_height = grid->height;
         f->cell_m = grid->resolution_m;
@@ -134,26 +163,42 @@ static void frame(const fgs_fitness *f, const fgs_pose *pose, fgs_real *c, fgs_r
     *ty = fgs_grid_cell_coord(pose->y, g->origin_y, inv_res) - FGS_ONE / 2;
 }
 
-/* Field at a point (cell units, already half-cell shifted), x SCALE; -1 outside. */
-static inline int32_t field_at(const fgs_fitness *f, fgs_real wx, fgs_real wy, size_t *idx_out)
+/* Field at a point (cell units, already half-cell shifted), x SCALE; -1
+ * outside. */
+static inline int32_t field_at(const fgs_fitness *f, fgs_real wx, fgs_real wy)
 {
-    int32_t ix, iy, w = f->field_width;
+    int32_t ix, iy, lx, ly, sh = f->shift, m = (1 << sh) - 1;
     fgs_real fx, fy, top, bot, v;
-    const uint8_t *p;
+    int32_t p0, p1, p2, p3;
+    const uint8_t *t;
     if (wx < 0 || wy < 0) {
         return -1;
     }
     ix = TRUNC(wx);
     iy = TRUNC(wy);
-    if (ix >= w - 1 || iy >= f->field_height - 1) {
+    if (ix >= f->field_width - 1 || iy >= f->field_height - 1) {
         return -1;
     }
     fx = FRAC(wx);
     fy = FRAC(wy);
-    *idx_out = (size_t)iy * (size_t)w + (size_t)ix;
-    p = f->field + *idx_out;
-    top = FGS_I(p[0]) + FGS_MUL(fx, FGS_I((int32_t)p[1] - (int32_t)p[0]));
-    bot = FGS_I(p[w]) + FGS_MUL(fx, FGS_I((int32_t)p[w + 1] - (int32_t)p[w]));
+    lx = ix & m;
+    ly = iy & m;
+    t = tile_of(f->grid, ix, iy, sh);
+    if (lx != m && ly != m) {
+        /* the four corners in one tile */
+        const uint8_t *p = t + f->plane_off + ((size_t)ly << sh) + (size_t)lx;
+        p0 = p[0];
+        p1 = p[1];
+        p2 = p[(size_t)1 << sh];
+        p3 = p[((size_t)1 << sh) + 1u];
+    } else {
+        p0 = plane_at(f, ix, iy);
+        p1 = plane_at(f, ix + 1, iy);
+        p2 = plane_at(f, ix, iy + 1);
+        p3 = plane_at(f, ix + 1, iy + 1);
+    }
+    top = FGS_I(p0) + FGS_MUL(fx, FGS_I(p1 - p0));
+    bot = FGS_I(p2) + FGS_MUL(fx, FGS_I(p3 - p2));
     v = top + FGS_MUL(fy, bot - top);
     return TRUNC(v * SCALE);
 }
@@ -168,13 +213,13 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
     for (i = 0; i < f->count; i++) {
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
         fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
-        size_t idx = 0;
-        int32_t v = field_at(f, wx, wy, &idx);
+        int32_t v = field_at(f, wx, wy);
         if (v > 0) {
             score += v;
         } else if (v == 0 && !f->coarse) {
-            /* nothing near: penalise only if the map has seen this space free */
-            uint8_t n = (uint8_t)((g->cells[idx >> 1] >> ((idx & 1u) * 4u)) & 0x0Fu);
+            /* nothing near: penalise only if the map has seen this space
+             * free (the interpolation's corner cell) */
+            uint8_t n = cell_at(g, TRUNC(wx), TRUNC(wy));
             if (n != 0 && n <= FGS_GRID_FREE_MAX) {
                 score -= f->free_penalty;
             }
@@ -192,7 +237,8 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
             }
             ix = TRUNC(wx);
             iy = TRUNC(wy);
-            if (ix < g->width && iy < g->height && g->field[(size_t)iy * (size_t)g->width + (size_t)ix] == 255) {
+            if (ix < g->width && iy < g->height &&
+                tile_of(g, ix, iy, TS)[FGS_GRID_TILE_FIELD + cell_local(ix, iy)] == 255) {
                 score -= f->opaque_penalty;
             }
         }
@@ -214,18 +260,15 @@ static uint16_t count_hits(const fgs_fitness *f, const fgs_pose *pose, uint16_t 
     for (i = 0; i < f->count; i++) {
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
         fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
-        size_t idx = 0;
-        int32_t v = field_at(f, wx, wy, &idx);
+        int32_t v = field_at(f, wx, wy);
         if (v >= MATCH_FIELD * SCALE) {
             hits++;
             seen++;
         } else if (v >= 0 && known != NULL) {
             /* the cell the end point falls in (idx is the interpolation's corner) */
             int32_t ix = TRUNC(wx + FGS_ONE / 2), iy = TRUNC(wy + FGS_ONE / 2);
-            size_t k;
             if (ix >= g->width || iy >= g->height) continue;
-            k = (size_t)iy * (size_t)g->width + (size_t)ix;
-            seen = (uint16_t)(seen + (((g->cells[k >> 1] >> ((k & 1u) * 4u)) & 0x0Fu) != 0));
+            seen = (uint16_t)(seen + (cell_at(g, ix, iy) != 0));
         }
     }
     if (known != NULL) *known = seen;
@@ -360,7 +403,7 @@ fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_f
                     cx = TRUNC(wx);
                     cy = TRUNC(wy);
                     if (cx < f->field_width && cy < f->field_height) {
-                        v += f->field[(size_t)cy * (size_t)f->field_width + (size_t)cx];
+                        v += plane_at(f, cx, cy);
                     }
                 }
                 if (v >= 0) {
@@ -386,15 +429,17 @@ fgs_real fgs_fitness_contradiction(const fgs_fitness *f, const fgs_pose *pose)
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx + FGS_ONE / 2;
         fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty + FGS_ONE / 2;
         int32_t ix, iy;
-        size_t idx;
+        const uint8_t *t;
+        size_t li;
         uint8_t n;
         if (wx < 0 || wy < 0) continue;
         ix = TRUNC(wx);
         iy = TRUNC(wy);
         if (ix >= g->width || iy >= g->height) continue;
-        idx = (size_t)iy * (size_t)g->width + (size_t)ix;
-        n = (uint8_t)((g->cells[idx >> 1] >> ((idx & 1u) * 4u)) & 0x0Fu);
-        if (n != 0 && n <= FGS_GRID_FREE_MAX && g->field[idx] < 50) {
+        t = tile_of(g, ix, iy, TS);
+        li = cell_local(ix, iy);
+        n = (uint8_t)((t[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
+        if (n != 0 && n <= FGS_GRID_FREE_MAX && t[FGS_GRID_TILE_FIELD + li] < 50) {
             bad++;
         }
     }

@@ -39,32 +39,158 @@ static bool inside(const fgs_grid *g, int32_t ix, int32_t iy)
     return ix >= 0 && iy >= 0 && ix < g->width && iy < g->height;
 }
 
-static uint8_t nib_get(const fgs_grid *g, size_t idx)
+/* ---- tiles ---------------------------------------------------------------
+ * A plane is one of a tile's byte arrays (field, coarse counts, coarse
+ * field) at `shift` cells a tile side in its own units. Every read goes
+ * through the directory (slot 0: the zero tile); every write asks for a slot
+ * first (tile_w) and is dropped, counted, when none is left. */
+#define TS FGS_GRID_TILE_SHIFT
+#define TM (FGS_GRID_TILE - 1)
+#define CS (FGS_GRID_TILE_SHIFT - FGS_GRID_COARSE_SHIFT)
+
+typedef struct plane {
+    size_t off;     /* offset inside a tile */
+    int32_t shift;  /* log2 of the plane's cells a tile side */
+    int32_t w, h;   /* the plane's extent */
+} plane;
+
+static plane fine_field(const fgs_grid *g)
 {
-    return (uint8_t)((g->cells[idx >> 1] >> ((idx & 1u) * 4u)) & 0x0Fu);
+    plane p;
+    p.off = FGS_GRID_TILE_FIELD;
+    p.shift = TS;
+    p.w = g->width;
+    p.h = g->height;
+    return p;
 }
 
-static void nib_put(fgs_grid *g, size_t idx, uint8_t v)
+static plane coarse_plane(const fgs_grid *g, size_t off)
 {
-    unsigned shift = (unsigned)(idx & 1u) * 4u;
-    uint8_t *b = &g->cells[idx >> 1];
+    plane p;
+    p.off = off;
+    p.shift = CS;
+    p.w = g->coarse_width;
+    p.h = g->coarse_height;
+    return p;
+}
+
+static size_t dir_at(const fgs_grid *g, int32_t tx, int32_t ty)
+{
+    return (size_t)ty * (size_t)g->tiles_x + (size_t)tx;
+}
+
+static uint8_t *slot_bytes(const fgs_grid *g, size_t slot) { return g->pool + slot * FGS_GRID_TILE_BYTES; }
+
+/* The tile (tx, ty) to read: its slot or the zero tile. */
+static const uint8_t *tile_r(const fgs_grid *g, int32_t tx, int32_t ty)
+{
+    return slot_bytes(g, g->dir[dir_at(g, tx, ty)]);
+}
+
+/* The tile (tx, ty) to write, given a slot if it has none (zeroed); NULL,
+ * counted, when the pool is full. */
+static uint8_t *tile_w(fgs_grid *g, int32_t tx, int32_t ty)
+{
+    uint16_t *d = &g->dir[dir_at(g, tx, ty)];
+    uint8_t *t;
+    size_t i;
+    if (*d != 0) {
+        return slot_bytes(g, *d);
+    }
+    if (g->tiles_used >= g->tiles) {
+        g->tiles_full++;
+        return NULL;
+    }
+    *d = (uint16_t)++g->tiles_used;
+    t = slot_bytes(g, *d);
+    for (i = 0; i < FGS_GRID_TILE_BYTES; i++) {
+        t[i] = 0;
+    }
+    if (tx < g->tile_min_x) g->tile_min_x = tx;
+    if (tx > g->tile_max_x) g->tile_max_x = tx;
+    if (ty < g->tile_min_y) g->tile_min_y = ty;
+    if (ty > g->tile_max_y) g->tile_max_y = ty;
+    return t;
+}
+
+/* Index of plane cell (x, y) inside its tile. */
+static size_t local_at(const plane *p, int32_t x, int32_t y)
+{
+    int32_t m = (1 << p->shift) - 1;
+    return p->off + ((size_t)(y & m) << p->shift) + (size_t)(x & m);
+}
+
+static uint8_t plane_get(const fgs_grid *g, const plane *p, int32_t x, int32_t y)
+{
+    return tile_r(g, x >> p->shift, y >> p->shift)[local_at(p, x, y)];
+}
+
+/* Writes v; a tile without a slot gets one unless v is 0 (it reads 0). */
+static void plane_put(fgs_grid *g, const plane *p, int32_t x, int32_t y, uint8_t v)
+{
+    uint8_t *t;
+    if (v == 0 && g->dir[dir_at(g, x >> p->shift, y >> p->shift)] == 0) {
+        return;
+    }
+    t = tile_w(g, x >> p->shift, y >> p->shift);
+    if (t != NULL) {
+        t[local_at(p, x, y)] = v;
+    }
+}
+
+/* Raises the cell to k if it holds less. */
+static void plane_raise(fgs_grid *g, const plane *p, int32_t x, int32_t y, uint8_t k)
+{
+    if (plane_get(g, p, x, y) < k) {
+        plane_put(g, p, x, y, k);
+    }
+}
+
+static size_t cell_local(int32_t ix, int32_t iy) { return ((size_t)(iy & TM) << TS) + (size_t)(ix & TM); }
+
+static uint8_t nib_get(const uint8_t *tile, size_t li)
+{
+    return (uint8_t)((tile[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
+}
+
+static void nib_put(uint8_t *tile, size_t li, uint8_t v)
+{
+    unsigned shift = (unsigned)(li & 1u) * 4u;
+    uint8_t *b = &tile[li >> 1];
     *b = (uint8_t)((*b & ~(0x0Fu << shift)) | ((unsigned)v << shift));
 }
 
-static size_t coarse_cells(int32_t width, int32_t height)
+static uint8_t cell_get(const fgs_grid *g, int32_t ix, int32_t iy)
 {
-    return (size_t)((width + FGS_GRID_COARSE - 1) / FGS_GRID_COARSE) *
-           (size_t)((height + FGS_GRID_COARSE - 1) / FGS_GRID_COARSE);
+    return nib_get(tile_r(g, ix >> TS, iy >> TS), cell_local(ix, iy));
+}
+
+static bool sides_ok(int32_t width, int32_t height)
+{
+    return width > 0 && height > 0 && width <= FGS_GRID_MAX_SIDE && height <= FGS_GRID_MAX_SIDE;
+}
+
+static size_t extent_tiles(int32_t width, int32_t height)
+{
+    return FGS_GRID_TILES_ACROSS(width) * FGS_GRID_TILES_ACROSS(height);
+}
+
+size_t fgs_grid_tiled_bytes_needed(int32_t width, int32_t height, uint32_t tiles)
+{
+    size_t all;
+    if (!sides_ok(width, height) || tiles == 0 || tiles > FGS_GRID_MAX_TILES) {
+        return 0;
+    }
+    all = extent_tiles(width, height);
+    return FGS_GRID_TILED_BYTES(width, height, (size_t)tiles < all ? (size_t)tiles : all);
 }
 
 size_t fgs_grid_bytes_needed(int32_t width, int32_t height)
 {
-    size_t n;
-    if (width <= 0 || height <= 0 || width > FGS_GRID_MAX_SIDE || height > FGS_GRID_MAX_SIDE) {
+    if (!sides_ok(width, height) || extent_tiles(width, height) > FGS_GRID_MAX_TILES) {
         return 0;
     }
-    n = (size_t)width * (size_t)height;
-    return (n + 1u) / 2u + n + 2u * coarse_cells(width, height);
+    return fgs_grid_tiled_bytes_needed(width, height, (uint32_t)extent_tiles(width, height));
 }
 
 static void forget_seen(fgs_grid *g)
@@ -74,24 +200,11 @@ static void forget_seen(fgs_grid *g)
     g->seen_max_x = -1;
     g->seen_max_y = -1;
     g->occupied = 0;
-}
-
-/* Every byte of the grid: for a buffer of unknown content. */
-static void clear_all(fgs_grid *g)
-{
-    size_t n = (size_t)g->width * (size_t)g->height, i;
-    for (i = 0; i < (n + 1u) / 2u; i++) {
-        g->cells[i] = 0;
-    }
-    for (i = 0; i < n; i++) {
-        g->field[i] = 0;
-    }
-    n = (size_t)g->coarse_width * (size_t)g->coarse_height;
-    for (i = 0; i < n; i++) {
-        g->coarse_count[i] = 0;
-        g->coarse_field[i] = 0;
-    }
-    forget_seen(g);
+    g->tiles_used = 0;
+    g->tile_min_x = g->tiles_x;
+    g->tile_min_y = g->tiles_y;
+    g->tile_max_x = -1;
+    g->tile_max_y = -1;
 }
 
 static int32_t clamp_cell(int32_t i, int32_t n)
@@ -99,48 +212,25 @@ static int32_t clamp_cell(int32_t i, int32_t n)
     return i < 0 ? 0 : (i >= n ? n - 1 : i);
 }
 
-/* Only what was written can be non-zero: the seen box, the field's radius
- * around it and the coarse field's around that. A map rebuilt after a loop
- * closure clears the part the robot has mapped, not the whole buffer (whose
- * untouched pages stay untouched). */
+/* Every slot goes back: the directory entries of the tiles' box are
+ * zeroed (slots are zeroed again when taken); the buffer's untouched pages
+ * stay untouched. */
 void fgs_grid_clear(fgs_grid *g)
 {
-    int32_t x0, x1, y0, y1, y, cw = g->coarse_width;
-    if (g->seen_max_x < g->seen_min_x || g->seen_max_y < g->seen_min_y) {
-        forget_seen(g);
-        return;
-    }
-    x0 = clamp_cell(g->seen_min_x - R, g->width);
-    x1 = clamp_cell(g->seen_max_x + R, g->width);
-    y0 = clamp_cell(g->seen_min_y - R, g->height);
-    y1 = clamp_cell(g->seen_max_y + R, g->height);
-    for (y = y0; y <= y1; y++) {
-        size_t row = (size_t)y * (size_t)g->width, i;
-        for (i = (row + (size_t)x0) / 2u; i <= (row + (size_t)x1) / 2u; i++) {
-            g->cells[i] = 0; /* a whole byte: a neighbour nibble outside the box is 0 already */
-        }
-        for (i = row + (size_t)x0; i <= row + (size_t)x1; i++) {
-            g->field[i] = 0;
-        }
-    }
-    x0 = clamp_cell(g->seen_min_x / FGS_GRID_COARSE - R, cw);
-    x1 = clamp_cell(g->seen_max_x / FGS_GRID_COARSE + R, cw);
-    y0 = clamp_cell(g->seen_min_y / FGS_GRID_COARSE - R, g->coarse_height);
-    y1 = clamp_cell(g->seen_max_y / FGS_GRID_COARSE + R, g->coarse_height);
-    for (y = y0; y <= y1; y++) {
-        size_t i;
-        for (i = (size_t)y * (size_t)cw + (size_t)x0; i <= (size_t)y * (size_t)cw + (size_t)x1; i++) {
-            g->coarse_count[i] = 0;
-            g->coarse_field[i] = 0;
+    int32_t tx, ty;
+    for (ty = g->tile_min_y; ty <= g->tile_max_y; ty++) {
+        for (tx = g->tile_min_x; tx <= g->tile_max_x; tx++) {
+            g->dir[dir_at(g, tx, ty)] = 0;
         }
     }
     forget_seen(g);
 }
 
-static fgs_result setup(fgs_grid *g, void *buf, size_t bytes, int32_t width, int32_t height,
+static fgs_result setup(fgs_grid *g, void *buf, size_t bytes, int32_t width, int32_t height, uint32_t tiles,
                         fgs_real resolution_m, const fgs_pose *origin, bool zeroed)
 {
-    size_t need = fgs_grid_bytes_needed(width, height);
+    size_t need = fgs_grid_tiled_bytes_needed(width, height, tiles), all, i;
+    uint8_t *p;
     if (g == NULL || buf == NULL || origin == NULL || need == 0 || fgs_is_bad(resolution_m) ||
         resolution_m < FGS_GRID_MIN_RESOLUTION || fgs_is_bad(origin->x) || fgs_is_bad(origin->y)) {
         return FGS_ERR_ARG;
@@ -148,36 +238,67 @@ static fgs_result setup(fgs_grid *g, void *buf, size_t bytes, int32_t width, int
     if (bytes < need) {
         return FGS_ERR_SIZE;
     }
-    g->cells = (uint8_t *)buf;
-    g->field = g->cells + ((size_t)width * (size_t)height + 1u) / 2u;
+    all = extent_tiles(width, height);
+    p = (uint8_t *)buf;
+    g->mem = p;
+    g->mem_bytes = need;
+    p += (uintptr_t)p & 1u; /* the directory is uint16 */
+    g->dir = (uint16_t *)(void *)p;
+    g->pool = p + 2u * all;
+    g->tiles = (size_t)tiles < all ? tiles : (uint32_t)all;
+    g->tiles_full = 0;
     g->width = width;
     g->height = height;
+    g->tiles_x = (int32_t)FGS_GRID_TILES_ACROSS(width);
+    g->tiles_y = (int32_t)FGS_GRID_TILES_ACROSS(height);
     g->coarse_width = (width + FGS_GRID_COARSE - 1) / FGS_GRID_COARSE;
     g->coarse_height = (height + FGS_GRID_COARSE - 1) / FGS_GRID_COARSE;
-    g->coarse_count = g->field + (size_t)width * (size_t)height;
-    g->coarse_field = g->coarse_count + coarse_cells(width, height);
     g->resolution_m = resolution_m;
     g->origin_x = origin->x;
     g->origin_y = origin->y;
     kernel_init(g);
-    if (zeroed) {
-        forget_seen(g);
-    } else {
-        clear_all(g);
+    if (!zeroed) {
+        for (i = 0; i < all; i++) {
+            g->dir[i] = 0;
+        }
+        for (i = 0; i < FGS_GRID_TILE_BYTES; i++) {
+            g->pool[i] = 0; /* the zero tile */
+        }
     }
+    forget_seen(g);
     return FGS_OK;
 }
 
 fgs_result fgs_grid_init(fgs_grid *g, void *buf, size_t bytes, int32_t width, int32_t height,
                          fgs_real resolution_m, const fgs_pose *origin)
 {
-    return setup(g, buf, bytes, width, height, resolution_m, origin, false);
+    if (fgs_grid_bytes_needed(width, height) == 0) {
+        return FGS_ERR_ARG;
+    }
+    return setup(g, buf, bytes, width, height, (uint32_t)extent_tiles(width, height), resolution_m, origin,
+                 false);
 }
 
 fgs_result fgs_grid_init_zeroed(fgs_grid *g, void *buf, size_t bytes, int32_t width, int32_t height,
                                 fgs_real resolution_m, const fgs_pose *origin)
 {
-    return setup(g, buf, bytes, width, height, resolution_m, origin, true);
+    if (fgs_grid_bytes_needed(width, height) == 0) {
+        return FGS_ERR_ARG;
+    }
+    return setup(g, buf, bytes, width, height, (uint32_t)extent_tiles(width, height), resolution_m, origin,
+                 true);
+}
+
+fgs_result fgs_grid_init_tiled(fgs_grid *g, void *buf, size_t bytes, int32_t width, int32_t height,
+                               uint32_t tiles, fgs_real resolution_m, const fgs_pose *origin)
+{
+    return setup(g, buf, bytes, width, height, tiles, resolution_m, origin, false);
+}
+
+fgs_result fgs_grid_init_tiled_zeroed(fgs_grid *g, void *buf, size_t bytes, int32_t width, int32_t height,
+                                      uint32_t tiles, fgs_real resolution_m, const fgs_pose *origin)
+{
+    return setup(g, buf, bytes, width, height, tiles, resolution_m, origin, true);
 }
 
 bool fgs_grid_world_to_cell(const fgs_grid *g, fgs_real x, fgs_real y, int32_t *ix, int32_t *iy)
@@ -206,7 +327,7 @@ uint8_t fgs_grid_get(const fgs_grid *g, int32_t ix, int32_t iy)
     if (!inside(g, ix, iy)) {
         return 0;
     }
-    return nib_get(g, (size_t)iy * (size_t)g->width + (size_t)ix);
+    return cell_get(g, ix, iy);
 }
 
 fgs_cell_state fgs_grid_state(const fgs_grid *g, int32_t ix, int32_t iy)
@@ -223,25 +344,55 @@ fgs_cell_state fgs_grid_state(const fgs_grid *g, int32_t ix, int32_t iy)
 
 uint8_t fgs_grid_field(const fgs_grid *g, int32_t ix, int32_t iy)
 {
-    if (!inside(g, ix, iy)) {
-        return 0;
-    }
-    return g->field[(size_t)iy * (size_t)g->width + (size_t)ix];
+    plane p = fine_field(g);
+    return inside(g, ix, iy) ? plane_get(g, &p, ix, iy) : 0;
 }
 
-/* Raise the field around an end point at eighth (qx, qy) of cell (cx, cy). */
+uint8_t fgs_grid_coarse_field(const fgs_grid *g, int32_t cx, int32_t cy)
+{
+    plane p = coarse_plane(g, FGS_GRID_TILE_CFIELD);
+    return cx >= 0 && cy >= 0 && cx < p.w && cy < p.h ? plane_get(g, &p, cx, cy) : 0;
+}
+
+uint8_t fgs_grid_coarse_count(const fgs_grid *g, int32_t cx, int32_t cy)
+{
+    plane p = coarse_plane(g, FGS_GRID_TILE_COUNT);
+    return cx >= 0 && cy >= 0 && cx < p.w && cy < p.h ? plane_get(g, &p, cx, cy) : 0;
+}
+
+bool fgs_grid_tile_present(const fgs_grid *g, int32_t ix, int32_t iy)
+{
+    return inside(g, ix, iy) && g->dir[dir_at(g, ix >> TS, iy >> TS)] != 0;
+}
+
+/* Raise the field around an end point at eighth (qx, qy) of cell (cx, cy);
+ * the neighbour tiles the kernel reaches get slots. */
 static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t qy)
 {
     int32_t x0 = clamp_cell(cx - R, g->width), x1 = clamp_cell(cx + R, g->width);
     int32_t y0 = clamp_cell(cy - R, g->height), y1 = clamp_cell(cy + R, g->height);
     int32_t x, y;
-    for (y = y0; y <= y1; y++) {
-        uint8_t *row = &g->field[(size_t)y * (size_t)g->width];
-        for (x = x0; x <= x1; x++) {
-            uint8_t k = kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy);
-            if (row[x] < k) {
-                row[x] = k;
+    plane p = fine_field(g);
+    if (((x0 ^ x1) | (y0 ^ y1)) >> TS == 0) {
+        /* one tile (most stamps): one directory look-up */
+        uint8_t *t = tile_w(g, cx >> TS, cy >> TS);
+        if (t == NULL) {
+            return;
+        }
+        for (y = y0; y <= y1; y++) {
+            uint8_t *row = t + local_at(&p, 0, y);
+            for (x = x0; x <= x1; x++) {
+                uint8_t k = kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy);
+                if (row[x & TM] < k) {
+                    row[x & TM] = k;
+                }
             }
+        }
+        return;
+    }
+    for (y = y0; y <= y1; y++) {
+        for (x = x0; x <= x1; x++) {
+            plane_raise(g, &p, x, y, kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy));
         }
     }
 }
@@ -264,17 +415,17 @@ static void raise_reached(const fgs_grid *g, uint8_t best[KW][KW], int32_t x, in
     }
 }
 
-/* Writes best[][] to the cells around (cx, cy) of a w x h field. */
-static void store_reached(uint8_t *field, int32_t w, int32_t h, const uint8_t best[KW][KW], int32_t cx, int32_t cy)
+/* Writes best[][] to the plane's cells around (cx, cy). */
+static void store_reached(fgs_grid *g, const plane *p, const uint8_t best[KW][KW], int32_t cx, int32_t cy)
 {
     int32_t tx, ty;
     for (ty = cy - R; ty <= cy + R; ty++) {
-        if (ty < 0 || ty >= h) {
+        if (ty < 0 || ty >= p->h) {
             continue;
         }
         for (tx = cx - R; tx <= cx + R; tx++) {
-            if (tx >= 0 && tx < w) {
-                field[(size_t)ty * (size_t)w + (size_t)tx] = best[ty - cy + R][tx - cx + R];
+            if (tx >= 0 && tx < p->w) {
+                plane_put(g, p, tx, ty, best[ty - cy + R][tx - cx + R]);
             }
         }
     }
@@ -290,14 +441,15 @@ static void field_recompute(fgs_grid *g, int32_t cx, int32_t cy)
     int32_t x, y;
     int32_t x0 = clamp_cell(cx - 2 * R, g->width), x1 = clamp_cell(cx + 2 * R, g->width);
     int32_t y0 = clamp_cell(cy - 2 * R, g->height), y1 = clamp_cell(cy + 2 * R, g->height);
+    plane p = fine_field(g);
     for (y = y0; y <= y1; y++) {
         for (x = x0; x <= x1; x++) {
-            if (nib_get(g, (size_t)y * (size_t)g->width + (size_t)x) >= FGS_GRID_OCC_MIN) {
+            if (cell_get(g, x, y) >= FGS_GRID_OCC_MIN) {
                 raise_reached(g, best, x, y, cx, cy);
             }
         }
     }
-    store_reached(g->field, g->width, g->height, (const uint8_t(*)[KW])best, cx, cy);
+    store_reached(g, &p, (const uint8_t(*)[KW])best, cx, cy);
 }
 
 static void seen(fgs_grid *g, int32_t ix, int32_t iy)
@@ -312,16 +464,15 @@ static void seen(fgs_grid *g, int32_t ix, int32_t iy)
 static void coarse_stamp(fgs_grid *g, int32_t cx, int32_t cy)
 {
     int32_t dx, dy;
+    plane p = coarse_plane(g, FGS_GRID_TILE_CFIELD);
     for (dy = -R; dy <= R; dy++) {
         int32_t y = cy + dy;
         if (y < 0 || y >= g->coarse_height) continue;
         for (dx = -R; dx <= R; dx++) {
             int32_t x = cx + dx;
             uint8_t k = kernel_at(g, 8 * dx, 8 * dy);
-            uint8_t *f;
             if (x < 0 || x >= g->coarse_width || k == 0) continue;
-            f = &g->coarse_field[(size_t)y * (size_t)g->coarse_width + (size_t)x];
-            if (*f < k) *f = k;
+            plane_raise(g, &p, x, y, k);
         }
     }
 }
@@ -333,29 +484,33 @@ static void coarse_recompute(fgs_grid *g, int32_t cx, int32_t cy)
     int32_t x, y, cw = g->coarse_width, ch = g->coarse_height;
     int32_t x0 = clamp_cell(cx - 2 * R, cw), x1 = clamp_cell(cx + 2 * R, cw);
     int32_t y0 = clamp_cell(cy - 2 * R, ch), y1 = clamp_cell(cy + 2 * R, ch);
+    plane count = coarse_plane(g, FGS_GRID_TILE_COUNT), field = coarse_plane(g, FGS_GRID_TILE_CFIELD);
     for (y = y0; y <= y1; y++) {
         for (x = x0; x <= x1; x++) {
-            if (g->coarse_count[(size_t)y * (size_t)cw + (size_t)x] != 0) {
+            if (plane_get(g, &count, x, y) != 0) {
                 raise_reached(g, best, x, y, cx, cy);
             }
         }
     }
-    store_reached(g->coarse_field, cw, ch, (const uint8_t(*)[KW])best, cx, cy);
+    store_reached(g, &field, (const uint8_t(*)[KW])best, cx, cy);
 }
 
-/* Writes v and keeps field and occupied count consistent; no bbox update. */
-static void cell_write(fgs_grid *g, int32_t ix, int32_t iy, size_t idx, uint8_t old, uint8_t v)
+/* Writes v into cell (ix, iy) of tile t and keeps fields and occupied count
+ * consistent; no bbox update. */
+static void cell_write(fgs_grid *g, int32_t ix, int32_t iy, uint8_t *t, uint8_t old, uint8_t v)
 {
-    nib_put(g, idx, v);
+    nib_put(t, cell_local(ix, iy), v);
     if (old < FGS_GRID_OCC_MIN && v >= FGS_GRID_OCC_MIN) {
         int32_t cx = ix / FGS_GRID_COARSE, cy = iy / FGS_GRID_COARSE;
-        uint8_t *c = &g->coarse_count[(size_t)cy * (size_t)g->coarse_width + (size_t)cx];
+        uint8_t *c = &t[FGS_GRID_TILE_COUNT + ((size_t)(cy & (FGS_GRID_TILE_COARSE - 1)) << CS) +
+                        (size_t)(cx & (FGS_GRID_TILE_COARSE - 1))];
         g->occupied++;
         field_stamp(g, ix, iy, 4, 4);
         if ((*c)++ == 0) coarse_stamp(g, cx, cy);
     } else if (old >= FGS_GRID_OCC_MIN && v < FGS_GRID_OCC_MIN) {
         int32_t cx = ix / FGS_GRID_COARSE, cy = iy / FGS_GRID_COARSE;
-        uint8_t *c = &g->coarse_count[(size_t)cy * (size_t)g->coarse_width + (size_t)cx];
+        uint8_t *c = &t[FGS_GRID_TILE_COUNT + ((size_t)(cy & (FGS_GRID_TILE_COARSE - 1)) << CS) +
+                        (size_t)(cx & (FGS_GRID_TILE_COARSE - 1))];
         g->occupied--;
         field_recompute(g, ix, iy);
         if (--(*c) == 0) coarse_recompute(g, cx, cy);
@@ -364,52 +519,79 @@ static void cell_write(fgs_grid *g, int32_t ix, int32_t iy, size_t idx, uint8_t 
 
 fgs_result fgs_grid_set(fgs_grid *g, int32_t ix, int32_t iy, uint8_t value)
 {
-    size_t idx;
+    uint8_t *t;
     if (g == NULL || !inside(g, ix, iy) || value > 15) {
         return FGS_ERR_ARG;
     }
-    idx = (size_t)iy * (size_t)g->width + (size_t)ix;
-    cell_write(g, ix, iy, idx, nib_get(g, idx), value);
+    if (value == 0 && g->dir[dir_at(g, ix >> TS, iy >> TS)] == 0) {
+        return FGS_OK; /* reads 0 already */
+    }
+    if ((t = tile_w(g, ix >> TS, iy >> TS)) == NULL) {
+        return FGS_ERR_FULL;
+    }
+    cell_write(g, ix, iy, t, nib_get(t, cell_local(ix, iy)), value);
     if (value != 0) {
         seen(g, ix, iy);
     }
     return FGS_OK;
 }
 
-static void hit_idx(fgs_grid *g, int32_t ix, int32_t iy, size_t idx)
+fgs_result fgs_grid_set_field(fgs_grid *g, int32_t ix, int32_t iy, uint8_t value)
 {
-    uint8_t old = nib_get(g, idx);
-    uint8_t v = old ? old : FGS_GRID_NEUTRAL;
+    uint32_t full;
+    plane p;
+    if (g == NULL || !inside(g, ix, iy)) {
+        return FGS_ERR_ARG;
+    }
+    full = g->tiles_full;
+    p = fine_field(g);
+    plane_put(g, &p, ix, iy, value);
+    return g->tiles_full == full ? FGS_OK : FGS_ERR_FULL;
+}
+
+/* The update of one hit / one pass-through on cell (ix, iy) (in the map). */
+static void hit_cell(fgs_grid *g, int32_t ix, int32_t iy)
+{
+    uint8_t *t = tile_w(g, ix >> TS, iy >> TS), old, v;
+    if (t == NULL) {
+        return;
+    }
+    old = nib_get(t, cell_local(ix, iy));
+    v = old ? old : FGS_GRID_NEUTRAL;
     v = (uint8_t)(v + FGS_GRID_HIT > 15 ? 15 : v + FGS_GRID_HIT);
     if (v != old) {
-        cell_write(g, ix, iy, idx, old, v);
+        cell_write(g, ix, iy, t, old, v);
     }
 }
 
 /* A laser end point at eighth (qx, qy) inside the cell: a hit, and the
  * field learns where in the cell the surface was. */
-static void hit_at(fgs_grid *g, int32_t ix, int32_t iy, size_t idx, int32_t qx, int32_t qy)
+static void hit_at(fgs_grid *g, int32_t ix, int32_t iy, int32_t qx, int32_t qy)
 {
-    hit_idx(g, ix, iy, idx);
-    if (nib_get(g, idx) >= FGS_GRID_OCC_MIN) {
+    hit_cell(g, ix, iy);
+    if (cell_get(g, ix, iy) >= FGS_GRID_OCC_MIN) {
         field_stamp(g, ix, iy, qx, qy);
     }
 }
 
-static void miss_idx(fgs_grid *g, int32_t ix, int32_t iy, size_t idx)
+static void miss_cell(fgs_grid *g, int32_t ix, int32_t iy)
 {
-    uint8_t old = nib_get(g, idx);
-    uint8_t v = old ? old : FGS_GRID_NEUTRAL;
+    uint8_t *t = tile_w(g, ix >> TS, iy >> TS), old, v;
+    if (t == NULL) {
+        return;
+    }
+    old = nib_get(t, cell_local(ix, iy));
+    v = old ? old : FGS_GRID_NEUTRAL;
     v = (uint8_t)(v <= 1 + FGS_GRID_MISS ? 1 : v - FGS_GRID_MISS);
     if (v != old) {
-        cell_write(g, ix, iy, idx, old, v);
+        cell_write(g, ix, iy, t, old, v);
     }
 }
 
 void fgs_grid_hit(fgs_grid *g, int32_t ix, int32_t iy)
 {
     if (inside(g, ix, iy)) {
-        hit_idx(g, ix, iy, (size_t)iy * (size_t)g->width + (size_t)ix);
+        hit_cell(g, ix, iy);
         seen(g, ix, iy);
     }
 }
@@ -417,7 +599,7 @@ void fgs_grid_hit(fgs_grid *g, int32_t ix, int32_t iy)
 void fgs_grid_miss(fgs_grid *g, int32_t ix, int32_t iy)
 {
     if (inside(g, ix, iy)) {
-        miss_idx(g, ix, iy, (size_t)iy * (size_t)g->width + (size_t)ix);
+        miss_cell(g, ix, iy);
         seen(g, ix, iy);
     }
 }
@@ -475,24 +657,20 @@ static void trace(fgs_grid *g, int32_t x0, int32_t y0, int32_t x1, int32_t y1, b
     int32_t err = dx - dy;
     int32_t steps = dx > dy ? dx : dy;
     int32_t n;
-    int32_t w = g->width;
-    size_t idx = (size_t)y0 * (size_t)w + (size_t)x0;
     for (n = 0; n < steps - (hit ? 1 : 0); n++) {
         int32_t e2 = 2 * err;
-        miss_idx(g, x0, y0, idx);
+        miss_cell(g, x0, y0);
         if (e2 > -dy) {
             err -= dy;
             x0 += sx;
-            idx = (size_t)((int64_t)idx + sx);
         }
         if (e2 < dx) {
             err += dx;
             y0 += sy;
-            idx = (size_t)((int64_t)idx + (int64_t)sy * w);
         }
     }
     if (hit) {
-        hit_at(g, x1, y1, (size_t)y1 * (size_t)w + (size_t)x1, qx, qy);
+        hit_at(g, x1, y1, qx, qy);
     }
 }
 
@@ -580,8 +758,7 @@ fgs_result fgs_grid_add_hits(fgs_grid *g, const fgs_pose *pose, const fgs_scan *
         if (!(x >= 0 && y >= 0 && x < FGS_I(g->width) && y < FGS_I(g->height))) continue;
         ix = FGS_TO_INT(x);
         iy = FGS_TO_INT(y);
-        hit_at(g, ix, iy, (size_t)iy * (size_t)g->width + (size_t)ix, FGS_TO_INT(FGS_MUL(x - FGS_I(ix), FGS_I(8))),
-               FGS_TO_INT(FGS_MUL(y - FGS_I(iy), FGS_I(8))));
+        hit_at(g, ix, iy, FGS_TO_INT(FGS_MUL(x - FGS_I(ix), FGS_I(8))), FGS_TO_INT(FGS_MUL(y - FGS_I(iy), FGS_I(8))));
         seen(g, ix, iy);
     }
     return FGS_OK;

@@ -16,7 +16,13 @@ static const uint8_t magic[8] = {'F', 'G', 'S', 'M', 'A', 'P', 0x1A, 0x0A};
 #define OFF_SEQ 56u
 #define OFF_PAYLOAD_BYTES 60u
 #define OFF_PAYLOAD_CRC 64u
-#define OFF_HEADER_CRC 68u
+#define OFF_HEADER_CRC_V1 68u
+#define OFF_WIN_X 68u /* version 2 */
+#define OFF_WIN_Y 72u
+#define OFF_WIN_W 76u
+#define OFF_WIN_H 80u
+#define OFF_HEADER_CRC 84u
+#define HEADER_BYTES_V1 72u
 
 /* Resolution the format takes: the grid's own minimum up to 1 km. */
 #define RES_MIN_UM 1000u
@@ -148,18 +154,53 @@ static size_t payload_bytes(int32_t w, int32_t h, uint32_t flags)
 typedef struct geometry {
     uint32_t res_um;
     int64_t ox_um, oy_um;
+    int32_t wx, wy, ww, wh; /* window: what is stored */
 } geometry;
+
+static int32_t clamp_to(int32_t v, int32_t lo, int32_t hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* The seen box and the field's reach around it: every non-zero cell and
+ * field byte of the grid lies inside. Empty when nothing was seen. */
+static void window_of(const fgs_grid *g, geometry *out)
+{
+    if (g->seen_min_x > g->seen_max_x || g->seen_min_y > g->seen_max_y) {
+        out->wx = out->wy = out->ww = out->wh = 0;
+        return;
+    }
+    out->wx = clamp_to(g->seen_min_x - FGS_GRID_FIELD_RADIUS, 0, g->width - 1);
+    out->wy = clamp_to(g->seen_min_y - FGS_GRID_FIELD_RADIUS, 0, g->height - 1);
+    out->ww = clamp_to(g->seen_max_x + FGS_GRID_FIELD_RADIUS, 0, g->width - 1) - out->wx + 1;
+    out->wh = clamp_to(g->seen_max_y + FGS_GRID_FIELD_RADIUS, 0, g->height - 1) - out->wy + 1;
+}
 
 static bool grid_geometry(const fgs_grid *g, geometry *out)
 {
     int64_t res;
-    if (g == NULL || g->cells == NULL || g->field == NULL || fgs_grid_bytes_needed(g->width, g->height) == 0 ||
+    if (g == NULL || g->dir == NULL || g->pool == NULL || fgs_grid_tiled_bytes_needed(g->width, g->height, 1) == 0 ||
         !real_to_um(g->resolution_m, &res) || res < RES_MIN_UM || res > RES_MAX_UM ||
         !real_to_um(g->origin_x, &out->ox_um) || !real_to_um(g->origin_y, &out->oy_um)) {
         return false;
     }
     out->res_um = (uint32_t)res;
+    window_of(g, out);
     return true;
+}
+
+/* Tiles a grid needs to load a window: those of the window grown by the
+ * coarse field's reach (FGS_GRID_FIELD_RADIUS coarse cells and the coarse
+ * cell itself), which bounds what the fields' stamps reach. */
+static uint32_t window_tiles(int32_t w, int32_t h, int32_t wx, int32_t wy, int32_t ww, int32_t wh)
+{
+    const int32_t m = FGS_GRID_COARSE * (FGS_GRID_FIELD_RADIUS + 1);
+    int32_t x0, y0, x1, y1;
+    if (ww <= 0 || wh <= 0) {
+        return 1; /* a pool has at least one slot */
+    }
+    x0 = clamp_to(wx - m, 0, w - 1) >> FGS_GRID_TILE_SHIFT;
+    y0 = clamp_to(wy - m, 0, h - 1) >> FGS_GRID_TILE_SHIFT;
+    x1 = clamp_to(wx + ww - 1 + m, 0, w - 1) >> FGS_GRID_TILE_SHIFT;
+    y1 = clamp_to(wy + wh - 1 + m, 0, h - 1) >> FGS_GRID_TILE_SHIFT;
+    return (uint32_t)(x1 - x0 + 1) * (uint32_t)(y1 - y0 + 1);
 }
 
 /* ---- writing ------------------------------------------------------------------------------ */
@@ -169,28 +210,55 @@ size_t fgs_snapshot_bytes(const fgs_grid *g, uint32_t flags)
     if ((flags & ~FGS_SNAPSHOT_FLAGS_KNOWN) != 0 || !grid_geometry(g, &geo)) {
         return 0;
     }
-    return FGS_SNAPSHOT_HEADER_BYTES + payload_bytes(g->width, g->height, flags);
+    return FGS_SNAPSHOT_HEADER_BYTES + payload_bytes(geo.ww, geo.wh, flags);
 }
 
-size_t fgs_snapshot_part_count(const fgs_snapshot_meta *meta)
+fgs_result fgs_snapshot_payload(const fgs_grid *g, uint32_t flags, size_t offset, uint8_t *out, size_t n)
 {
-    return (meta != NULL && (meta->flags & FGS_SNAPSHOT_FIELD)) ? 2u : 1u;
-}
-
-fgs_result fgs_snapshot_part(const fgs_grid *g, size_t i, const uint8_t **bytes, size_t *n)
-{
-    if (g == NULL || bytes == NULL || n == NULL || g->cells == NULL || g->field == NULL || i > 1 ||
-        fgs_grid_bytes_needed(g->width, g->height) == 0) {
+    geometry geo;
+    size_t cb, cells, total, i;
+    if (out == NULL || (flags & ~FGS_SNAPSHOT_FLAGS_KNOWN) != 0 || !grid_geometry(g, &geo)) {
         return FGS_ERR_ARG;
     }
-    if (i == 0) {
-        *bytes = g->cells;
-        *n = cells_bytes(g->width, g->height);
-    } else {
-        *bytes = g->field;
-        *n = (size_t)g->width * (size_t)g->height;
+    cells = (size_t)geo.ww * (size_t)geo.wh;
+    cb = cells_bytes(geo.ww, geo.wh);
+    total = payload_bytes(geo.ww, geo.wh, flags);
+    if (offset > total || n > total - offset) {
+        return FGS_ERR_ARG;
+    }
+    for (i = 0; i < n; i++) {
+        size_t o = offset + i, k;
+        if (o < cb) {
+            uint8_t b = 0;
+            int j;
+            for (j = 0; j < 2; j++) {
+                k = 2u * o + (size_t)j;
+                if (k < cells) {
+                    int32_t x = geo.wx + (int32_t)(k % (size_t)geo.ww), y = geo.wy + (int32_t)(k / (size_t)geo.ww);
+                    b = (uint8_t)(b | (fgs_grid_get(g, x, y) << (4 * j)));
+                }
+            }
+            out[i] = b;
+        } else {
+            k = o - cb;
+            out[i] = fgs_grid_field(g, geo.wx + (int32_t)(k % (size_t)geo.ww), geo.wy + (int32_t)(k / (size_t)geo.ww));
+        }
     }
     return FGS_OK;
+}
+
+/* CRC-32 of g's payload, a stack chunk at a time. */
+static uint32_t payload_crc(const fgs_grid *g, uint32_t flags, size_t total)
+{
+    uint8_t chunk[256];
+    uint32_t crc = 0;
+    size_t at;
+    for (at = 0; at < total; at += sizeof chunk) {
+        size_t n = total - at < sizeof chunk ? total - at : sizeof chunk;
+        (void)fgs_snapshot_payload(g, flags, at, chunk, n);
+        crc = fgs_snapshot_crc32(crc, chunk, n);
+    }
+    return crc;
 }
 
 fgs_result fgs_snapshot_header(const fgs_grid *g, const fgs_snapshot_meta *meta,
@@ -198,15 +266,11 @@ fgs_result fgs_snapshot_header(const fgs_grid *g, const fgs_snapshot_meta *meta,
 {
     geometry geo;
     uint8_t h[FGS_SNAPSHOT_HEADER_BYTES];
-    uint32_t crc;
-    size_t i;
+    size_t i, total;
     if (meta == NULL || out == NULL || (meta->flags & ~FGS_SNAPSHOT_FLAGS_KNOWN) != 0 || !grid_geometry(g, &geo)) {
         return FGS_ERR_ARG;
     }
-    crc = fgs_snapshot_crc32(0, g->cells, cells_bytes(g->width, g->height));
-    if (meta->flags & FGS_SNAPSHOT_FIELD) {
-        crc = fgs_snapshot_crc32(crc, g->field, (size_t)g->width * (size_t)g->height);
-    }
+    total = payload_bytes(geo.ww, geo.wh, meta->flags);
     for (i = 0; i < sizeof magic; i++) {
         h[i] = magic[i];
     }
@@ -221,8 +285,12 @@ fgs_result fgs_snapshot_header(const fgs_grid *g, const fgs_snapshot_meta *meta,
     put_i64(h + OFF_ORIGIN_Y, geo.oy_um);
     put_i64(h + OFF_STAMP, meta->stamp_us);
     put_u32(h + OFF_SEQ, meta->seq);
-    put_u32(h + OFF_PAYLOAD_BYTES, (uint32_t)payload_bytes(g->width, g->height, meta->flags));
-    put_u32(h + OFF_PAYLOAD_CRC, crc);
+    put_u32(h + OFF_PAYLOAD_BYTES, (uint32_t)total);
+    put_u32(h + OFF_PAYLOAD_CRC, payload_crc(g, meta->flags, total));
+    put_u32(h + OFF_WIN_X, (uint32_t)geo.wx);
+    put_u32(h + OFF_WIN_Y, (uint32_t)geo.wy);
+    put_u32(h + OFF_WIN_W, (uint32_t)geo.ww);
+    put_u32(h + OFF_WIN_H, (uint32_t)geo.wh);
     put_u32(h + OFF_HEADER_CRC, fgs_snapshot_crc32(0, h, OFF_HEADER_CRC));
     for (i = 0; i < sizeof h; i++) {
         out[i] = h[i];
@@ -230,19 +298,10 @@ fgs_result fgs_snapshot_header(const fgs_grid *g, const fgs_snapshot_meta *meta,
     return FGS_OK;
 }
 
-static void copy_bytes(uint8_t *dst, const uint8_t *src, size_t n)
-{
-    size_t i;
-    for (i = 0; i < n; i++) {
-        dst[i] = src[i];
-    }
-}
-
 fgs_result fgs_snapshot_write(const fgs_grid *g, const fgs_snapshot_meta *meta, uint8_t *out, size_t cap,
                               size_t *out_len)
 {
-    size_t total, at, i;
-    uint8_t hdr[FGS_SNAPSHOT_HEADER_BYTES];
+    size_t total;
     fgs_result r;
     if (out == NULL || out_len == NULL || meta == NULL) {
         return FGS_ERR_ARG;
@@ -254,21 +313,14 @@ fgs_result fgs_snapshot_write(const fgs_grid *g, const fgs_snapshot_meta *meta, 
     if (cap < total) {
         return FGS_ERR_SIZE;
     }
-    if ((r = fgs_snapshot_header(g, meta, hdr)) != FGS_OK) {
+    if ((r = fgs_snapshot_header(g, meta, out)) != FGS_OK) {
         return r;
     }
-    copy_bytes(out, hdr, sizeof hdr);
-    at = sizeof hdr;
-    for (i = 0; i < fgs_snapshot_part_count(meta); i++) {
-        const uint8_t *p;
-        size_t n;
-        if ((r = fgs_snapshot_part(g, i, &p, &n)) != FGS_OK) {
-            return r;
-        }
-        copy_bytes(out + at, p, n);
-        at += n;
+    if ((r = fgs_snapshot_payload(g, meta->flags, 0, out + FGS_SNAPSHOT_HEADER_BYTES,
+                                  total - FGS_SNAPSHOT_HEADER_BYTES)) != FGS_OK) {
+        return r;
     }
-    *out_len = at;
+    *out_len = total;
     return FGS_OK;
 }
 
@@ -279,7 +331,7 @@ static fgs_result check(const uint8_t *buf, size_t n, bool deep, fgs_snapshot_in
 {
     fgs_snapshot_info in;
     uint32_t reserved;
-    size_t i, need;
+    size_t i, need, hb;
     *why = "ok";
     if (buf == NULL) {
         *why = "no buffer";
@@ -308,18 +360,20 @@ static fgs_result check(const uint8_t *buf, size_t n, bool deep, fgs_snapshot_in
         *why = "snapshot version newer than this build reads";
         return FGS_ERR_UNSUPPORTED;
     }
-    if (get_u16(buf + OFF_HEADER_BYTES) != FGS_SNAPSHOT_HEADER_BYTES) {
-        *why = "header length field is wrong for version 1";
+    hb = in.version == 1 ? HEADER_BYTES_V1 : FGS_SNAPSHOT_HEADER_BYTES;
+    if (get_u16(buf + OFF_HEADER_BYTES) != hb) {
+        *why = in.version == 1 ? "header length field is wrong for version 1" : "header length field is wrong for version 2";
         return FGS_ERR_PROTO;
     }
-    if (n < FGS_SNAPSHOT_HEADER_BYTES) {
+    if (n < hb) {
         *why = "truncated inside the header";
         return FGS_ERR_TRUNC;
     }
-    if (fgs_snapshot_crc32(0, buf, OFF_HEADER_CRC) != get_u32(buf + OFF_HEADER_CRC)) {
+    if (fgs_snapshot_crc32(0, buf, hb - 4u) != get_u32(buf + hb - 4u)) {
         *why = "header damaged (CRC mismatch)";
         return FGS_ERR_CRC;
     }
+    in.header_bytes = hb;
     in.flags = get_u32(buf + OFF_FLAGS);
     in.width = (int32_t)get_u32(buf + OFF_WIDTH);
     in.height = (int32_t)get_u32(buf + OFF_HEIGHT);
@@ -339,9 +393,29 @@ static fgs_result check(const uint8_t *buf, size_t n, bool deep, fgs_snapshot_in
         *why = "reserved header field is not 0";
         return FGS_ERR_PROTO;
     }
-    in.grid_bytes = fgs_grid_bytes_needed(in.width, in.height);
-    if (in.grid_bytes == 0) {
+    if (fgs_grid_tiled_bytes_needed(in.width, in.height, 1) == 0) {
         *why = "map dimensions out of range (1..32768 cells a side)";
+        return FGS_ERR_PROTO;
+    }
+    if (in.version == 1) {
+        in.win_x = in.win_y = 0; /* version 1 stores the whole extent */
+        in.win_w = in.width;
+        in.win_h = in.height;
+    } else {
+        in.win_x = (int32_t)get_u32(buf + OFF_WIN_X);
+        in.win_y = (int32_t)get_u32(buf + OFF_WIN_Y);
+        in.win_w = (int32_t)get_u32(buf + OFF_WIN_W);
+        in.win_h = (int32_t)get_u32(buf + OFF_WIN_H);
+        if (in.win_x < 0 || in.win_y < 0 || in.win_w < 0 || in.win_h < 0 || in.win_x > in.width - in.win_w ||
+            in.win_y > in.height - in.win_h || (in.win_w == 0) != (in.win_h == 0)) {
+            *why = "stored window outside the map";
+            return FGS_ERR_PROTO;
+        }
+    }
+    in.tiles = window_tiles(in.width, in.height, in.win_x, in.win_y, in.win_w, in.win_h);
+    in.grid_bytes = fgs_grid_tiled_bytes_needed(in.width, in.height, in.tiles);
+    if (in.grid_bytes == 0) {
+        *why = "map needs more tiles than a grid holds";
         return FGS_ERR_PROTO;
     }
     if (in.resolution_um < RES_MIN_UM || in.resolution_um > RES_MAX_UM) {
@@ -352,11 +426,11 @@ static fgs_result check(const uint8_t *buf, size_t n, bool deep, fgs_snapshot_in
         *why = "origin out of range for this build";
         return FGS_ERR_PROTO;
     }
-    if (in.payload_bytes != payload_bytes(in.width, in.height, in.flags)) {
+    if (in.payload_bytes != payload_bytes(in.win_w, in.win_h, in.flags)) {
         *why = "payload length disagrees with the dimensions";
         return FGS_ERR_PROTO;
     }
-    need = FGS_SNAPSHOT_HEADER_BYTES + (size_t)in.payload_bytes;
+    need = hb + (size_t)in.payload_bytes;
     if (n < need) {
         *why = "truncated: fewer bytes than the header announces";
         return FGS_ERR_TRUNC;
@@ -366,8 +440,8 @@ static fgs_result check(const uint8_t *buf, size_t n, bool deep, fgs_snapshot_in
     in.origin_x = um_to_real(in.origin_x_um);
     in.origin_y = um_to_real(in.origin_y_um);
     if (deep) {
-        const uint8_t *cells = buf + FGS_SNAPSHOT_HEADER_BYTES;
-        size_t nc = (size_t)in.width * (size_t)in.height;
+        const uint8_t *cells = buf + hb;
+        size_t nc = (size_t)in.win_w * (size_t)in.win_h;
         if (fgs_snapshot_crc32(0, cells, in.payload_bytes) != in.payload_crc) {
             *why = "payload damaged (CRC mismatch)";
             return FGS_ERR_CRC;
@@ -398,23 +472,32 @@ const char *fgs_snapshot_describe(const uint8_t *buf, size_t n)
 
 /* Stored cells into a cleared grid through the public setter, which keeps
  * the field, the occupied count and the seen box consistent; then the
- * stored field, when there is one, replaces the recomputed one. */
-static void load(const uint8_t *buf, const fgs_snapshot_info *in, fgs_grid *g)
+ * stored field, when there is one, replaces the recomputed one inside the
+ * window (outside it both are 0). false when the grid ran out of tiles. */
+static bool load(const uint8_t *buf, const fgs_snapshot_info *in, fgs_grid *g)
 {
-    const uint8_t *cells = buf + FGS_SNAPSHOT_HEADER_BYTES;
+    const uint8_t *cells = buf + in->header_bytes;
+    const uint8_t *field = cells + cells_bytes(in->win_w, in->win_h);
+    uint32_t full = g->tiles_full;
     int32_t x, y;
     size_t idx = 0;
-    for (y = 0; y < in->height; y++) {
-        for (x = 0; x < in->width; x++, idx++) {
+    for (y = 0; y < in->win_h; y++) {
+        for (x = 0; x < in->win_w; x++, idx++) {
             uint8_t v = (uint8_t)((cells[idx >> 1] >> ((idx & 1u) * 4u)) & 0x0Fu);
             if (v != 0) {
-                (void)fgs_grid_set(g, x, y, v);
+                (void)fgs_grid_set(g, in->win_x + x, in->win_y + y, v);
             }
         }
     }
     if (in->flags & FGS_SNAPSHOT_FIELD) {
-        copy_bytes(g->field, cells + cells_bytes(in->width, in->height), (size_t)in->width * (size_t)in->height);
+        idx = 0;
+        for (y = 0; y < in->win_h; y++) {
+            for (x = 0; x < in->win_w; x++, idx++) {
+                (void)fgs_grid_set_field(g, in->win_x + x, in->win_y + y, field[idx]);
+            }
+        }
     }
+    return g->tiles_full == full;
 }
 
 fgs_result fgs_snapshot_parse(const uint8_t *buf, size_t n, fgs_grid *g, void *mem, size_t bytes,
@@ -436,14 +519,45 @@ fgs_result fgs_snapshot_parse(const uint8_t *buf, size_t n, fgs_grid *g, void *m
     origin.x = in.origin_x;
     origin.y = in.origin_y;
     origin.theta = 0;
-    if ((r = fgs_grid_init(g, mem, bytes, in.width, in.height, in.resolution_m, &origin)) != FGS_OK) {
+    if ((r = fgs_grid_init_tiled(g, mem, bytes, in.width, in.height, in.tiles, in.resolution_m, &origin)) != FGS_OK) {
         return r; /* not reached: check() kept every field in the grid's domain */
     }
-    load(buf, &in, g);
+    (void)load(buf, &in, g); /* in.tiles covers every stamp: never short */
     if (info != NULL) {
         *info = in;
     }
     return FGS_OK;
+}
+
+/* Tiles holding a non-zero stored cell: what a restore needs at least
+ * (the fields' stamps may reach a few more). Counted a band of tile rows
+ * at a time, in a bit set of tile columns on the stack. */
+static uint32_t tiles_with_cells(const uint8_t *buf, const fgs_snapshot_info *in)
+{
+    uint8_t cols[(FGS_GRID_MAX_SIDE / FGS_GRID_TILE + 7) / 8];
+    const uint8_t *cells = buf + in->header_bytes;
+    uint32_t count = 0;
+    int32_t y = 0, x, band;
+    size_t i;
+    while (y < in->win_h) {
+        band = (in->win_y + y) >> FGS_GRID_TILE_SHIFT;
+        for (i = 0; i < sizeof cols; i++) {
+            cols[i] = 0;
+        }
+        for (; y < in->win_h && ((in->win_y + y) >> FGS_GRID_TILE_SHIFT) == band; y++) {
+            size_t idx = (size_t)y * (size_t)in->win_w;
+            for (x = 0; x < in->win_w; x++, idx++) {
+                if ((cells[idx >> 1] >> ((idx & 1u) * 4u)) & 0x0Fu) {
+                    int32_t t = (in->win_x + x) >> FGS_GRID_TILE_SHIFT;
+                    if (!(cols[t >> 3] & (1u << (t & 7)))) {
+                        cols[t >> 3] = (uint8_t)(cols[t >> 3] | (1u << (t & 7)));
+                        count++;
+                    }
+                }
+            }
+        }
+    }
+    return count;
 }
 
 fgs_result fgs_snapshot_restore(const uint8_t *buf, size_t n, fgs_grid *g, fgs_snapshot_info *info)
@@ -462,8 +576,14 @@ fgs_result fgs_snapshot_restore(const uint8_t *buf, size_t n, fgs_grid *g, fgs_s
         in.origin_x_um != geo.ox_um || in.origin_y_um != geo.oy_um) {
         return FGS_ERR_STATE;
     }
+    if (tiles_with_cells(buf, &in) > g->tiles) {
+        return FGS_ERR_FULL;
+    }
     fgs_grid_clear(g);
-    load(buf, &in, g);
+    if (!load(buf, &in, g)) {
+        fgs_grid_clear(g); /* no half map */
+        return FGS_ERR_FULL;
+    }
     if (info != NULL) {
         *info = in;
     }

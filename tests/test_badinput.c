@@ -109,16 +109,16 @@ typedef struct grid_copy {
 
 static void grid_keep(const fgs_grid *g, grid_copy *c)
 {
-    c->n = fgs_grid_bytes_needed(g->width, g->height);
+    c->n = g->mem_bytes;
     c->bytes = malloc(c->n);
     assert_non_null(c->bytes);
-    memcpy(c->bytes, g->cells, c->n);
+    memcpy(c->bytes, g->mem, c->n);
     c->head = *g;
 }
 
 static void grid_unchanged(const fgs_grid *g, grid_copy *c)
 {
-    assert_memory_equal(g->cells, c->bytes, c->n);
+    assert_memory_equal(g->mem, c->bytes, c->n);
     assert_int_equal(g->occupied, c->head.occupied);
     assert_int_equal(g->seen_min_x, c->head.seen_min_x);
     assert_int_equal(g->seen_max_x, c->head.seen_max_x);
@@ -714,7 +714,20 @@ static void test_map_full_to_its_edge_clips_and_never_writes_outside(void **stat
     assert_int_equal(fgs_snapshot_write(g, &m, snap, cap, &len), FGS_OK);
     grid_keep(g, &c);
     assert_int_equal(fgs_snapshot_restore(snap, len, (fgs_grid *)g, NULL), FGS_OK);
-    assert_memory_equal(g->cells, c.bytes, (size_t)(g->width * g->height + 1) / 2);
+    {
+        /* the same cells (in tiles of other slots, maybe): the copy read as a grid */
+        fgs_grid v = c.head;
+        int32_t x, y;
+        v.mem = c.bytes;
+        v.dir = (uint16_t *)(void *)(c.bytes + ((uint8_t *)g->dir - g->mem));
+        v.pool = c.bytes + (g->pool - g->mem);
+        for (y = 0; y < g->height; y++) {
+            for (x = 0; x < g->width; x++) {
+                assert_int_equal(fgs_grid_get(g, x, y), fgs_grid_get(&v, x, y));
+                assert_int_equal(fgs_grid_field(g, x, y) != 0, fgs_grid_field(&v, x, y) != 0);
+            }
+        }
+    }
     free(c.bytes);
     free(snap);
     guards_intact();

@@ -20,7 +20,7 @@
 
 typedef struct fixture {
     char dir[64];
-    uint8_t mem[2048];
+    uint8_t mem[FGS_GRID_BYTES(W, H)];
     fgs_grid g;
 } fixture;
 

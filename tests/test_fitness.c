@@ -121,7 +121,7 @@ static void test_seeing_through_a_wall_is_penalised(void **state)
     /* far wall at x = 3 m, a short wall at x = 1.5 m spanning y in [-0.5, 0.5]:
      * a 3-m beam straight ahead ends on the far wall from (0, 0) and from
      * (0, 1), but only from (0, 0) does it pass through the short wall */
-    static uint8_t m[(120 * 80 + 1) / 2 + 120 * 80 + 2 * (120 / FGS_GRID_COARSE) * (80 / FGS_GRID_COARSE)];
+    static uint8_t m[FGS_GRID_BYTES(120, 80)];
     fgs_grid g;
     fgs_pose origin = {FGS_R(-1), FGS_R(-2), 0};
     fgs_pose behind = {0, 0, 0}, beside = {0, FGS_R(1.0), 0};

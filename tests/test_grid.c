@@ -11,8 +11,7 @@
 #define W 64
 #define H 48
 #define GUARD 64
-#define COARSE ((W / FGS_GRID_COARSE) * (H / FGS_GRID_COARSE))
-static uint8_t mem[GUARD + (W * H + 1) / 2 + W * H + 2 * COARSE + GUARD];
+static uint8_t mem[GUARD + FGS_GRID_BYTES(W, H) + GUARD];
 
 static void make(fgs_grid *g)
 {
@@ -32,9 +31,19 @@ static void guards_intact(void)
 
 static void test_bytes_needed_is_one_and_a_half_per_cell_plus_coarse(void **state)
 {
+    const size_t tile = (size_t)FGS_GRID_TILE * FGS_GRID_TILE;
     (void)state;
-    assert_int_equal(fgs_grid_bytes_needed(W, H), (W * H + 1) / 2 + W * H + 2 * COARSE);
-    assert_int_equal(fgs_grid_bytes_needed(3, 3), 5 + 9 + 2); /* one coarse cell */
+    /* a tile: 1.5 bytes a cell and 2 per coarse cell; the grid: slack, directory, zero tile and its tiles */
+    assert_int_equal(FGS_GRID_TILE_BYTES, tile / 2 + tile + 2 * tile / (FGS_GRID_COARSE * FGS_GRID_COARSE));
+    assert_int_equal(fgs_grid_bytes_needed(W, H), 1 + 2 * 1 + 2 * FGS_GRID_TILE_BYTES);
+    assert_int_equal(fgs_grid_bytes_needed(3, 3), 1 + 2 + 2 * FGS_GRID_TILE_BYTES); /* one tile */
+    assert_int_equal(fgs_grid_bytes_needed(FGS_GRID_TILE + 1, 2 * FGS_GRID_TILE), 1 + 2 * 4 + 5 * FGS_GRID_TILE_BYTES);
+    assert_int_equal(fgs_grid_tiled_bytes_needed(16384, 16384, 100),
+                     1 + 2 * (16384 / FGS_GRID_TILE) * (16384 / FGS_GRID_TILE) + 101 * FGS_GRID_TILE_BYTES);
+    assert_int_equal(fgs_grid_tiled_bytes_needed(W, H, 100), fgs_grid_bytes_needed(W, H)); /* cut to the extent */
+    assert_int_equal(fgs_grid_tiled_bytes_needed(W, H, 0), 0);
+    assert_int_equal(fgs_grid_tiled_bytes_needed(W, H, FGS_GRID_MAX_TILES + 1), 0);
+    assert_int_equal(fgs_grid_bytes_needed(16384, 16384), 0); /* more tiles than a directory numbers */
     assert_int_equal(fgs_grid_bytes_needed(0, 10), 0);
     assert_int_equal(fgs_grid_bytes_needed(40000, 10), 0);
 }
@@ -151,16 +160,16 @@ static void test_coarse_field_follows_occupied_blocks(void **state)
     make(&g);
     fgs_grid_hit(&g, 21, 13); /* coarse cell (5, 3) */
     fgs_grid_hit(&g, 22, 14); /* same coarse cell */
-    assert_int_equal(g.coarse_count[3 * g.coarse_width + 5], 2);
-    assert_int_equal(g.coarse_field[3 * g.coarse_width + 5], 255);
-    assert_true(g.coarse_field[3 * g.coarse_width + 6] < 255);
-    assert_true(g.coarse_field[3 * g.coarse_width + 6] > 0);
-    assert_int_equal(g.coarse_field[3 * g.coarse_width + 5 + FGS_GRID_FIELD_RADIUS + 1], 0);
+    assert_int_equal(fgs_grid_coarse_count(&g, 5, 3), 2);
+    assert_int_equal(fgs_grid_coarse_field(&g, 5, 3), 255);
+    assert_true(fgs_grid_coarse_field(&g, 6, 3) < 255);
+    assert_true(fgs_grid_coarse_field(&g, 6, 3) > 0);
+    assert_int_equal(fgs_grid_coarse_field(&g, 5 + FGS_GRID_FIELD_RADIUS + 1, 3), 0);
     fgs_grid_set(&g, 21, 13, 2);
-    assert_int_equal(g.coarse_field[3 * g.coarse_width + 5], 255); /* one left */
+    assert_int_equal(fgs_grid_coarse_field(&g, 5, 3), 255); /* one left */
     fgs_grid_set(&g, 22, 14, 2);
-    assert_int_equal(g.coarse_count[3 * g.coarse_width + 5], 0);
-    assert_int_equal(g.coarse_field[3 * g.coarse_width + 5], 0);
+    assert_int_equal(fgs_grid_coarse_count(&g, 5, 3), 0);
+    assert_int_equal(fgs_grid_coarse_field(&g, 5, 3), 0);
     guards_intact();
 }
 
@@ -174,7 +183,7 @@ static uint8_t field_reference(const fgs_grid *g, int32_t x, int32_t y, bool coa
             int32_t ox = x + dx, oy = y + dy, d2 = 64 * (dx * dx + dy * dy);
             bool occ;
             if (ox < 0 || oy < 0 || ox >= w || oy >= h) continue;
-            occ = coarse ? g->coarse_count[oy * w + ox] != 0 : fgs_grid_get(g, ox, oy) >= FGS_GRID_OCC_MIN;
+            occ = coarse ? fgs_grid_coarse_count(g, ox, oy) != 0 : fgs_grid_get(g, ox, oy) >= FGS_GRID_OCC_MIN;
             if (occ && d2 < FGS_GRID_KERNEL_TABLE && g->kernel[d2] > best) best = g->kernel[d2];
         }
     }
@@ -209,7 +218,7 @@ static void test_fields_match_a_recomputation_after_clears(void **state)
         }
         for (j = 0; j < g.coarse_height; j++) {
             for (i = 0; i < g.coarse_width; i++) {
-                assert_int_equal(g.coarse_field[j * g.coarse_width + i], field_reference(&g, i, j, true));
+                assert_int_equal(fgs_grid_coarse_field(&g, i, j), field_reference(&g, i, j, true));
             }
         }
     }
@@ -219,7 +228,7 @@ static void test_fields_match_a_recomputation_after_clears(void **state)
         fgs_grid_set(&g, x, y, 2);
         for (j = 0; j < g.coarse_height; j++) {
             for (i = 0; i < g.coarse_width; i++) {
-                assert_int_equal(g.coarse_field[j * g.coarse_width + i], field_reference(&g, i, j, true));
+                assert_int_equal(fgs_grid_coarse_field(&g, i, j), field_reference(&g, i, j, true));
             }
         }
         for (j = 0; j < H && step % 16 == 0; j++) {
@@ -247,7 +256,9 @@ static void test_init_zeroed_equals_init_on_a_zero_buffer(void **state)
     fgs_grid_hit(&gb, 10, 10);
     fgs_grid_miss(&ga, 30, 20);
     fgs_grid_miss(&gb, 30, 20);
-    assert_memory_equal(a, b, fgs_grid_bytes_needed(W, H));
+    /* what either wrote: directory, zero tile and the slots taken */
+    assert_int_equal(ga.tiles_used, gb.tiles_used);
+    assert_memory_equal(a, b, (size_t)(ga.pool - a) + (ga.tiles_used + 1u) * FGS_GRID_TILE_BYTES);
     assert_int_equal(ga.seen_min_x, gb.seen_min_x);
     assert_int_equal(ga.occupied, gb.occupied);
 }
@@ -359,7 +370,7 @@ static void test_clear_leaves_every_byte_zero(void **state)
     fgs_pose p[3] = {{FGS_R(0.0), FGS_R(0.0), FGS_R(3.14159)}, {FGS_R(0.2), FGS_R(0.1), FGS_R(1.5708)}, {FGS_R(1.55), FGS_R(-1.15), FGS_R(-0.7)}};
     uint16_t i;
     int k;
-    size_t j, n = (W * H + 1) / 2 + W * H + 2 * COARSE;
+    int32_t x, y;
     (void)state;
     make(&g);
     assert_int_equal(fgs_scan_init(&scan, 90, FGS_R(-1.5), FGS_R(0.0349), FGS_R(30)), FGS_OK);
@@ -370,9 +381,15 @@ static void test_clear_leaves_every_byte_zero(void **state)
         assert_int_equal(fgs_grid_add_scan(&g, &p[k], &scan, NULL), FGS_OK);
     }
     assert_true(g.occupied > 0);
+    assert_true(g.tiles_used > 0);
     fgs_grid_clear(&g);
-    for (j = 0; j < n; j++) {
-        assert_int_equal(mem[GUARD + j], 0);
+    assert_int_equal(g.tiles_used, 0);
+    for (y = 0; y < H; y++) {
+        for (x = 0; x < W; x++) {
+            assert_int_equal(fgs_grid_get(&g, x, y), 0);
+            assert_int_equal(fgs_grid_field(&g, x, y), 0);
+            assert_int_equal(fgs_grid_coarse_field(&g, x / FGS_GRID_COARSE, y / FGS_GRID_COARSE), 0);
+        }
     }
     assert_int_equal(g.occupied, 0);
     assert_true(g.seen_max_x < g.seen_min_x);

@@ -91,8 +91,30 @@ static void wr32(uint8_t *p, uint32_t v)
 /* After editing a header field: make both CRCs right again. */
 static void fix_crcs(uint8_t *s, size_t len)
 {
-    wr32(s + 64, (uint32_t)crc32(0L, s + 72, (uInt)(len - 72)));
-    wr32(s + 68, (uint32_t)crc32(0L, s, 68));
+    wr32(s + 64, (uint32_t)crc32(0L, s + 88, (uInt)(len - 88)));
+    wr32(s + 84, (uint32_t)crc32(0L, s, 84));
+}
+
+/* The stored window of a grid: the seen box and the field's reach around it. */
+static void window_of(const fgs_grid *g, int32_t *wx, int32_t *wy, int32_t *ww, int32_t *wh)
+{
+    int32_t r = FGS_GRID_FIELD_RADIUS;
+    *wx = g->seen_min_x - r < 0 ? 0 : g->seen_min_x - r;
+    *wy = g->seen_min_y - r < 0 ? 0 : g->seen_min_y - r;
+    *ww = (g->seen_max_x + r >= g->width ? g->width - 1 : g->seen_max_x + r) - *wx + 1;
+    *wh = (g->seen_max_y + r >= g->height ? g->height - 1 : g->seen_max_y + r) - *wy + 1;
+}
+
+static void fields_equal(const fgs_grid *a, const fgs_grid *b)
+{
+    int32_t x, y;
+    for (y = 0; y < a->height; y++) {
+        for (x = 0; x < a->width; x++) {
+            if (fgs_grid_field(a, x, y) != fgs_grid_field(b, x, y)) {
+                fail_msg("field %d,%d: %d vs %d", x, y, fgs_grid_field(a, x, y), fgs_grid_field(b, x, y));
+            }
+        }
+    }
 }
 
 static void cells_equal(const fgs_grid *a, const fgs_grid *b)
@@ -137,8 +159,12 @@ static void test_header_fields_sit_at_their_documented_offsets(void **state)
     snap_of(f, 0, 42);
     s = f->snap;
     assert_memory_equal(s, "FGSMAP\x1a\n", 8);
-    assert_int_equal(s[8] | (s[9] << 8), 1);
-    assert_int_equal(s[10] | (s[11] << 8), 72);
+    int32_t wx, wy, ww, wh, x, y;
+    uint8_t *plane;
+    window_of(&f->g, &wx, &wy, &ww, &wh);
+    assert_true(ww > 0 && ww < CELLS && wh > 0 && wh < CELLS); /* the room, not the whole extent */
+    assert_int_equal(s[8] | (s[9] << 8), 2);
+    assert_int_equal(s[10] | (s[11] << 8), 88);
     assert_int_equal(rd32(s + 12), 0);
     assert_int_equal(rd32(s + 16), CELLS);
     assert_int_equal(rd32(s + 20), CELLS);
@@ -149,30 +175,44 @@ static void test_header_fields_sit_at_their_documented_offsets(void **state)
     assert_int_equal(rd32(s + 36), 0xFFFFFFFFu);
     assert_int_equal(rd32(s + 48), 123456789);
     assert_int_equal(rd32(s + 56), 42);
-    assert_int_equal(rd32(s + 60), CELLS * CELLS / 2);
-    assert_int_equal(rd32(s + 64), (uint32_t)crc32(0L, f->g.cells, CELLS * CELLS / 2));
-    assert_int_equal(rd32(s + 68), (uint32_t)crc32(0L, s, 68));
-    assert_memory_equal(s + 72, f->g.cells, CELLS * CELLS / 2); /* the cell plane as it sits in memory */
+    assert_int_equal(rd32(s + 60), (ww * wh + 1) / 2);
+    assert_int_equal(rd32(s + 64), (uint32_t)crc32(0L, s + 88, (uInt)((ww * wh + 1) / 2)));
+    assert_int_equal(rd32(s + 68), wx);
+    assert_int_equal(rd32(s + 72), wy);
+    assert_int_equal(rd32(s + 76), ww);
+    assert_int_equal(rd32(s + 80), wh);
+    assert_int_equal(rd32(s + 84), (uint32_t)crc32(0L, s, 84));
+    /* the window's cells as one flat plane, low nibble first */
+    plane = calloc(1, (size_t)(ww * wh + 1) / 2);
+    assert_non_null(plane);
+    for (y = 0; y < wh; y++) {
+        for (x = 0; x < ww; x++) {
+            size_t k = (size_t)y * (size_t)ww + (size_t)x;
+            plane[k / 2] = (uint8_t)(plane[k / 2] | (fgs_grid_get(&f->g, wx + x, wy + y) << (4 * (k & 1u))));
+        }
+    }
+    assert_memory_equal(s + 88, plane, (size_t)(ww * wh + 1) / 2);
+    free(plane);
 }
 
-static void test_parts_written_one_by_one_equal_the_buffer_writer(void **state)
+static void test_payload_in_chunks_equals_the_buffer_writer(void **state)
 {
     fixture *f = *state;
     fgs_snapshot_meta m = {123456789, 7, FGS_SNAPSHOT_FIELD};
-    uint8_t hdr[FGS_SNAPSHOT_HEADER_BYTES];
-    size_t i, at = sizeof hdr;
+    uint8_t hdr[FGS_SNAPSHOT_HEADER_BYTES], chunk[1000];
+    size_t at, step;
     snap_of(f, FGS_SNAPSHOT_FIELD, 7);
     assert_int_equal(fgs_snapshot_header(&f->g, &m, hdr), FGS_OK);
     assert_memory_equal(hdr, f->snap, sizeof hdr);
-    assert_int_equal(fgs_snapshot_part_count(&m), 2);
-    for (i = 0; i < 2; i++) {
-        const uint8_t *p;
-        size_t n;
-        assert_int_equal(fgs_snapshot_part(&f->g, i, &p, &n), FGS_OK);
-        assert_memory_equal(f->snap + at, p, n);
-        at += n;
+    for (step = 1; step <= sizeof chunk; step += 333) {
+        for (at = sizeof hdr; at < f->len; at += step) {
+            size_t n = f->len - at < step ? f->len - at : step;
+            assert_int_equal(fgs_snapshot_payload(&f->g, m.flags, at - sizeof hdr, chunk, n), FGS_OK);
+            assert_memory_equal(f->snap + at, chunk, n);
+        }
     }
-    assert_int_equal(at, f->len);
+    assert_int_equal(fgs_snapshot_payload(&f->g, m.flags, f->len - sizeof hdr, chunk, 1), FGS_ERR_ARG);
+    assert_int_equal(fgs_snapshot_payload(&f->g, m.flags, f->len - sizeof hdr, chunk, 0), FGS_OK);
 }
 
 static void test_round_trip_keeps_cells_geometry_and_metadata(void **state)
@@ -203,7 +243,7 @@ static void test_recomputed_field_is_the_cell_centred_one(void **state)
     fixture *f = *state;
     fgs_grid g2, ref;
     fgs_pose o = {FGS_R(-10), FGS_R(-10), 0};
-    size_t n = fgs_grid_bytes_needed(CELLS, CELLS), i, differ = 0;
+    size_t n = fgs_grid_bytes_needed(CELLS, CELLS), differ = 0;
     uint8_t *mem2 = malloc(n), *memr = malloc(n);
     int32_t x, y;
     assert_non_null(mem2);
@@ -221,11 +261,14 @@ static void test_recomputed_field_is_the_cell_centred_one(void **state)
             }
         }
     }
-    assert_memory_equal(g2.field, ref.field, (size_t)CELLS * CELLS);
+    fields_equal(&g2, &ref);
     /* the live field keeps sub-cell end points: it differs, but only near walls */
-    for (i = 0; i < (size_t)CELLS * CELLS; i++) {
-        differ += f->g.field[i] != g2.field[i];
-        assert_true((f->g.field[i] == 0) == (g2.field[i] == 0) || f->g.field[i] < 40 || g2.field[i] < 40);
+    for (y = 0; y < CELLS; y++) {
+        for (x = 0; x < CELLS; x++) {
+            uint8_t a = fgs_grid_field(&f->g, x, y), b = fgs_grid_field(&g2, x, y);
+            differ += a != b;
+            assert_true((a == 0) == (b == 0) || a < 40 || b < 40);
+        }
     }
     assert_true(differ > 0);
     free(mem2);
@@ -239,12 +282,146 @@ static void test_stored_field_comes_back_exactly(void **state)
     size_t n = fgs_grid_bytes_needed(CELLS, CELLS);
     uint8_t *mem2 = malloc(n);
     assert_non_null(mem2);
+    int32_t wx, wy, ww, wh;
+    window_of(&f->g, &wx, &wy, &ww, &wh);
     snap_of(f, FGS_SNAPSHOT_FIELD, 1);
-    assert_int_equal(f->len, 72 + CELLS * CELLS / 2 + CELLS * CELLS);
+    assert_int_equal(f->len, 88 + (ww * wh + 1) / 2 + ww * wh);
     assert_int_equal(fgs_snapshot_parse(f->snap, f->len, &g2, mem2, n, NULL), FGS_OK);
     cells_equal(&f->g, &g2);
-    assert_memory_equal(g2.field, f->g.field, (size_t)CELLS * CELLS);
+    fields_equal(&g2, &f->g);
+    for (wy = 0; wy < g2.coarse_height; wy++) {
+        for (wx = 0; wx < g2.coarse_width; wx++) {
+            assert_int_equal(fgs_grid_coarse_field(&g2, wx, wy), fgs_grid_coarse_field(&f->g, wx, wy));
+        }
+    }
     free(mem2);
+}
+
+/* A version 1 file (72-byte header, the whole extent as the payload) as
+ * the previous format wrote it, built here byte by byte. */
+static void test_version_1_snapshots_still_load(void **state)
+{
+    fixture *f = *state;
+    size_t cells = (size_t)CELLS * CELLS / 2, n = 72 + cells, k;
+    uint8_t *v1 = calloc(1, n), *mem2;
+    fgs_snapshot_info in;
+    fgs_grid g2;
+    int32_t x, y;
+    assert_non_null(v1);
+    snap_of(f, 0, 5);
+    memcpy(v1, f->snap, 64);
+    v1[8] = 1;
+    v1[10] = 72;
+    wr32(v1 + 60, (uint32_t)cells);
+    for (y = 0; y < CELLS; y++) {
+        for (x = 0; x < CELLS; x++) {
+            k = (size_t)y * CELLS + (size_t)x;
+            v1[72 + k / 2] = (uint8_t)(v1[72 + k / 2] | (fgs_grid_get(&f->g, x, y) << (4 * (k & 1u))));
+        }
+    }
+    wr32(v1 + 64, (uint32_t)crc32(0L, v1 + 72, (uInt)cells));
+    wr32(v1 + 68, (uint32_t)crc32(0L, v1, 68));
+    assert_int_equal(fgs_snapshot_peek(v1, n, &in), FGS_OK);
+    assert_int_equal(in.version, 1);
+    assert_int_equal(in.win_w, CELLS);
+    assert_int_equal(in.header_bytes, 72);
+    mem2 = malloc(in.grid_bytes);
+    assert_non_null(mem2);
+    assert_int_equal(fgs_snapshot_parse(v1, n, &g2, mem2, in.grid_bytes, NULL), FGS_OK);
+    cells_equal(&f->g, &g2);
+    v1[72 + 1000] ^= 4;
+    assert_string_equal(fgs_snapshot_describe(v1, n), "payload damaged (CRC mismatch)");
+    v1[10] = 88;
+    assert_string_equal(fgs_snapshot_describe(v1, n), "header length field is wrong for version 1");
+    free(mem2);
+    free(v1);
+}
+
+/* The room mapped into a grid of a small pool over a large extent: it
+ * saves, loads into its own pool (of the tiles the window needs) and
+ * restores into a pool as small as the map's; a pool with fewer slots than
+ * the map's tiles is refused before anything is written. */
+static void test_tiled_grid_round_trips_and_a_short_pool_is_refused(void **state)
+{
+    fixture *f = *state;
+    fgs_pose o = {FGS_R(-10), FGS_R(-10), 0};
+    const int32_t side = 4096; /* 205 m: 4096 tiles of 64 cells, fully backed 27 MB */
+    uint32_t pool = f->g.tiles_used + 8u;
+    size_t n = fgs_grid_tiled_bytes_needed(side, side, pool);
+    uint8_t *mem2 = malloc(n), *mem3, *snap;
+    fgs_snapshot_meta m = {1, 2, FGS_SNAPSHOT_FIELD};
+    fgs_snapshot_info in;
+    fgs_grid big, g2, small;
+    size_t cap, len;
+    int32_t x, y;
+    assert_non_null(mem2);
+    assert_int_equal(fgs_grid_init_tiled(&big, mem2, n, side, side, pool, FGS_R(0.05), &o), FGS_OK);
+    for (y = 0; y < CELLS; y++) {
+        for (x = 0; x < CELLS; x++) {
+            if (fgs_grid_get(&f->g, x, y) != 0) {
+                assert_int_equal(fgs_grid_set(&big, x, y, fgs_grid_get(&f->g, x, y)), FGS_OK);
+            }
+        }
+    }
+    assert_int_equal(big.tiles_full, 0);
+    cap = fgs_snapshot_bytes(&big, m.flags);
+    snap = malloc(cap);
+    assert_non_null(snap);
+    assert_int_equal(fgs_snapshot_write(&big, &m, snap, cap, &len), FGS_OK);
+    assert_true(len < 88 + (size_t)CELLS * CELLS * 3 / 2); /* the window, not the 4096^2 extent */
+    assert_int_equal(fgs_snapshot_peek(snap, len, &in), FGS_OK);
+    assert_int_equal(in.width, side);
+    assert_true(in.tiles >= big.tiles_used && in.tiles < 64);
+    mem3 = malloc(in.grid_bytes);
+    assert_non_null(mem3);
+    assert_int_equal(fgs_snapshot_parse(snap, len, &g2, mem3, in.grid_bytes, NULL), FGS_OK);
+    assert_int_equal(g2.tiles_full, 0);
+    cells_equal(&big, &g2);
+    fields_equal(&big, &g2);
+    free(mem3);
+    /* restore into a pool of exactly the tiles the map took */
+    mem3 = malloc(fgs_grid_tiled_bytes_needed(side, side, big.tiles_used));
+    assert_non_null(mem3);
+    assert_int_equal(fgs_grid_init_tiled(&small, mem3, fgs_grid_tiled_bytes_needed(side, side, big.tiles_used), side,
+                                         side, big.tiles_used, FGS_R(0.05), &o), FGS_OK);
+    assert_int_equal(fgs_snapshot_restore(snap, len, &small, NULL), FGS_OK);
+    cells_equal(&big, &small);
+    fields_equal(&big, &small);
+    assert_int_equal(small.tiles_used, big.tiles_used);
+    free(mem3);
+    /* one slot short of the tiles holding cells: refused, the grid as it was */
+    mem3 = malloc(fgs_grid_tiled_bytes_needed(side, side, 2));
+    assert_non_null(mem3);
+    assert_int_equal(fgs_grid_init_tiled(&small, mem3, fgs_grid_tiled_bytes_needed(side, side, 2), side, side, 2,
+                                         FGS_R(0.05), &o), FGS_OK);
+    assert_int_equal(fgs_grid_set(&small, 5, 5, 15), FGS_OK);
+    assert_int_equal(fgs_snapshot_restore(snap, len, &small, NULL), FGS_ERR_FULL);
+    assert_int_equal(fgs_grid_get(&small, 5, 5), 15);
+    assert_int_equal(small.tiles_used, 1);
+    free(mem3);
+    free(snap);
+    free(mem2);
+}
+
+static void test_empty_map_stores_an_empty_window(void **state)
+{
+    static uint8_t mem[FGS_GRID_BYTES(100, 70)], mem2[FGS_GRID_BYTES(100, 70)];
+    uint8_t out[FGS_SNAPSHOT_HEADER_BYTES];
+    fgs_pose o = {0, 0, 0};
+    fgs_snapshot_meta m = {0, 0, FGS_SNAPSHOT_FIELD};
+    fgs_snapshot_info in;
+    fgs_grid g, g2;
+    size_t len;
+    (void)state;
+    assert_int_equal(fgs_grid_init(&g, mem, sizeof mem, 100, 70, FGS_R(0.1), &o), FGS_OK);
+    assert_int_equal(fgs_snapshot_bytes(&g, m.flags), FGS_SNAPSHOT_HEADER_BYTES);
+    assert_int_equal(fgs_snapshot_write(&g, &m, out, sizeof out, &len), FGS_OK);
+    assert_int_equal(len, FGS_SNAPSHOT_HEADER_BYTES);
+    assert_int_equal(fgs_snapshot_parse(out, len, &g2, mem2, sizeof mem2, &in), FGS_OK);
+    assert_int_equal(in.win_w, 0);
+    assert_int_equal(g2.width, 100);
+    assert_true(g2.seen_max_x < g2.seen_min_x);
+    assert_int_equal(g2.tiles_used, 0);
 }
 
 /* ---- refusal ------------------------------------------------------------------ */
@@ -284,7 +461,7 @@ static void test_every_single_bit_flip_is_refused(void **state)
     for (pos = 0; pos < f->len; pos++) {
         for (bit = 0; bit < 8; bit++) {
             fgs_result r;
-            if (pos >= 72 && (pos % 97 != 0 || bit != (int)(pos % 8))) {
+            if (pos >= 88 && (pos % 97 != 0 || bit != (int)(pos % 8))) {
                 continue; /* the payload: one bit in every 97th byte keeps the test fast */
             }
             f->snap[pos] ^= (uint8_t)(1u << bit);
@@ -317,11 +494,11 @@ static void test_newer_version_and_unknown_flags_are_unsupported(void **state)
 {
     fixture *f = *state;
     snap_of(f, 0, 1);
-    f->snap[8] = 2;
+    f->snap[8] = 3;
     fix_crcs(f->snap, f->len);
     assert_int_equal(fgs_snapshot_peek(f->snap, f->len, NULL), FGS_ERR_UNSUPPORTED);
     assert_string_equal(fgs_snapshot_describe(f->snap, f->len), "snapshot version newer than this build reads");
-    f->snap[8] = 1;
+    f->snap[8] = 2;
     f->snap[12] = 0x2;
     fix_crcs(f->snap, f->len);
     assert_int_equal(fgs_snapshot_peek(f->snap, f->len, NULL), FGS_ERR_UNSUPPORTED);
@@ -342,6 +519,8 @@ static void test_header_fields_out_of_domain_are_refused_even_with_good_crcs(voi
         {28, 1},                                 /* reserved */
         {60, 12},                                /* payload length */
         {36, 0x7FFFFFFFu},                       /* origin x beyond the build's range */
+        {68, 0xFFFFFFFFu}, {72, CELLS},          /* window outside the extent */
+        {76, 0}, {80, CELLS + 1},
     };
     size_t i;
     snap_of(f, 0, 1);
@@ -360,7 +539,8 @@ static void test_header_fields_out_of_domain_are_refused_even_with_good_crcs(voi
 
 static void test_odd_cell_count_needs_a_zero_last_nibble(void **state)
 {
-    uint8_t mem[32], out[128], mem2[32];
+    static uint8_t mem[FGS_GRID_BYTES(3, 3)], mem2[FGS_GRID_BYTES(3, 3)];
+    uint8_t out[128];
     fgs_grid g, g2;
     fgs_pose o = {0, 0, 0};
     fgs_snapshot_meta m = {0, 0, 0};
@@ -369,10 +549,10 @@ static void test_odd_cell_count_needs_a_zero_last_nibble(void **state)
     assert_int_equal(fgs_grid_init(&g, mem, sizeof mem, 3, 3, FGS_R(0.1), &o), FGS_OK);
     assert_int_equal(fgs_grid_set(&g, 2, 2, 15), FGS_OK);
     assert_int_equal(fgs_snapshot_write(&g, &m, out, sizeof out, &len), FGS_OK);
-    assert_int_equal(len, 72 + 5);
+    assert_int_equal(len, 88 + 5); /* the window: the whole 3 x 3 map */
     assert_int_equal(fgs_snapshot_parse(out, len, &g2, mem2, sizeof mem2, NULL), FGS_OK);
     assert_int_equal(fgs_grid_get(&g2, 2, 2), 15);
-    out[72 + 4] |= 0x30;
+    out[88 + 4] |= 0x30;
     fix_crcs(out, len);
     assert_int_equal(fgs_snapshot_parse(out, len, &g2, mem2, sizeof mem2, NULL), FGS_ERR_PROTO);
 }
@@ -596,7 +776,10 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_crc32_is_zlibs_for_any_split),
         cmocka_unit_test_setup_teardown(test_header_fields_sit_at_their_documented_offsets, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_parts_written_one_by_one_equal_the_buffer_writer, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_payload_in_chunks_equals_the_buffer_writer, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_version_1_snapshots_still_load, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_tiled_grid_round_trips_and_a_short_pool_is_refused, setup, teardown),
+        cmocka_unit_test(test_empty_map_stores_an_empty_window),
         cmocka_unit_test_setup_teardown(test_round_trip_keeps_cells_geometry_and_metadata, setup, teardown),
         cmocka_unit_test_setup_teardown(test_recomputed_field_is_the_cell_centred_one, setup, teardown),
         cmocka_unit_test_setup_teardown(test_stored_field_comes_back_exactly, setup, teardown),

@@ -35,8 +35,8 @@ static void print_info(const char *path, const fgs_snapshot_info *in, const fgs_
 {
     uint32_t occ = 0, free_cells = 0;
     int32_t x, y;
-    for (y = 0; y < g->height; y++) {
-        for (x = 0; x < g->width; x++) {
+    for (y = g->seen_min_y; y <= g->seen_max_y; y++) { /* nothing is seen outside */
+        for (x = g->seen_min_x; x <= g->seen_max_x; x++) {
             fgs_cell_state s = fgs_grid_state(g, x, y);
             occ += s == FGS_CELL_OCCUPIED;
             free_cells += s == FGS_CELL_FREE;
@@ -45,6 +45,8 @@ static void print_info(const char *path, const fgs_snapshot_info *in, const fgs_
     printf("file %s\n", path);
     printf("version %u\n", (unsigned)in->version);
     printf("size %ld x %ld cells\n", (long)in->width, (long)in->height);
+    printf("window %ld %ld, %ld x %ld cells\n", (long)in->win_x, (long)in->win_y, (long)in->win_w, (long)in->win_h);
+    printf("tiles %lu used of %lu\n", (unsigned long)g->tiles_used, (unsigned long)g->tiles);
     printf("resolution %.6f m\n", (double)in->resolution_um * 1e-6);
     printf("origin %.6f %.6f m\n", (double)in->origin_x_um * 1e-6, (double)in->origin_y_um * 1e-6);
     printf("field %s\n", (in->flags & FGS_SNAPSHOT_FIELD) ? "stored" : "recomputed");

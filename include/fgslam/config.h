@@ -81,4 +81,19 @@
 #define FGS_LOOP_MAP_CELLS 256 /* side of the local map loops are verified in: 1.6 bytes/cell */
 #endif
 
+/* ---- Map tiles (grid.h) ------------------------------------------------- */
+/* The grid stores its cells in square tiles of 2^FGS_GRID_TILE_SHIFT cells a
+ * side, taken from the caller's buffer as scans reach them. 6 (64 cells,
+ * 3.2 m at 5 cm): 6656 bytes a tile (1.5 bytes a cell + 2 bytes per 4 x 4
+ * cells for the coarse field), plus 2 bytes of directory per tile of the
+ * map's extent. Smaller tiles follow the explored area closer and cost
+ * more directory; 3..8. */
+#if !defined(FGS_GRID_TILE_SHIFT)
+#define FGS_GRID_TILE_SHIFT 6
+#endif
+#if FGS_GRID_TILE_SHIFT < 3 || FGS_GRID_TILE_SHIFT > 8
+#error "FGS_GRID_TILE_SHIFT must be 3..8"
+#endif
+#define FGS_GRID_TILE (1 << FGS_GRID_TILE_SHIFT) /* cells a tile side */
+
 #endif /* FGS_CONFIG_H */

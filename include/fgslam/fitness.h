@@ -22,7 +22,8 @@
 
 typedef struct fgs_fitness {
     const fgs_grid *grid;
-    const uint8_t *field;            /* the field plane read: fine or coarse */
+    size_t plane_off;                /* the field plane read, fine or coarse: its offset in a tile */
+    int32_t shift;                   /* log2 of its cells a tile side */
     int32_t field_width;
     int32_t field_height;
     fgs_real cell_m;                 /* that plane's cell size */

@@ -60,9 +60,9 @@ static bool write_all(int fd, const uint8_t *p, size_t n)
 fgs_result fgs_snapio_save(const fgs_grid *g, const fgs_snapshot_meta *meta, const char *path, char *err,
                            size_t errlen)
 {
-    uint8_t hdr[FGS_SNAPSHOT_HEADER_BYTES];
+    uint8_t hdr[FGS_SNAPSHOT_HEADER_BYTES], chunk[4096];
     char tmp[FGS_SNAPIO_PATH_CHARS + 32], dir[FGS_SNAPIO_PATH_CHARS];
-    size_t i;
+    size_t at, total;
     int fd, dfd;
     fgs_result r = FGS_OK;
     if (g == NULL || meta == NULL || path == NULL || path[0] == '\0') {
@@ -85,10 +85,11 @@ fgs_result fgs_snapio_save(const fgs_grid *g, const fgs_snapshot_meta *meta, con
     if (!write_all(fd, hdr, sizeof hdr)) {
         r = report(err, errlen, FGS_ERR_IO, "%s: write failed: %s", tmp, strerror(errno));
     }
-    for (i = 0; r == FGS_OK && i < fgs_snapshot_part_count(meta); i++) {
-        const uint8_t *p;
-        size_t n;
-        if (fgs_snapshot_part(g, i, &p, &n) != FGS_OK || !write_all(fd, p, n)) {
+    /* the payload is the grid's window, a chunk at a time */
+    total = fgs_snapshot_bytes(g, meta->flags) - sizeof hdr;
+    for (at = 0; r == FGS_OK && at < total; at += sizeof chunk) {
+        size_t n = total - at < sizeof chunk ? total - at : sizeof chunk;
+        if (fgs_snapshot_payload(g, meta->flags, at, chunk, n) != FGS_OK || !write_all(fd, chunk, n)) {
             r = report(err, errlen, FGS_ERR_IO, "%s: write failed: %s", tmp, strerror(errno));
         }
     }
