@@ -365,34 +365,51 @@ bool fgs_grid_tile_present(const fgs_grid *g, int32_t ix, int32_t iy)
     return inside(g, ix, iy) && g->dir[dir_at(g, ix >> TS, iy >> TS)] != 0;
 }
 
-/* Raise the field around an end point at eighth (qx, qy) of cell (cx, cy);
- * the neighbour tiles the kernel reaches get slots. */
+/* The part [xa, xb] x [ya, yb] (inside one tile) of a stamp: a tile
+ * without a slot gets one only where the kernel reaches it (not at the
+ * corners of the stamp's square). */
+static void stamp_part(fgs_grid *g, int32_t xa, int32_t xb, int32_t ya, int32_t yb, int32_t cx, int32_t cy,
+                       int32_t qx, int32_t qy)
+{
+    uint8_t *t;
+    int32_t x, y;
+    if (g->dir[dir_at(g, xa >> TS, ya >> TS)] == 0) {
+        uint8_t any = 0;
+        for (y = ya; y <= yb; y++) {
+            for (x = xa; x <= xb; x++) {
+                any |= kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy);
+            }
+        }
+        if (any == 0) {
+            return;
+        }
+    }
+    if ((t = tile_w(g, xa >> TS, ya >> TS)) == NULL) {
+        return;
+    }
+    for (y = ya; y <= yb; y++) {
+        uint8_t *row = t + FGS_GRID_TILE_FIELD + ((size_t)(y & TM) << TS);
+        for (x = xa; x <= xb; x++) {
+            uint8_t k = kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy);
+            if (row[x & TM] < k) {
+                row[x & TM] = k;
+            }
+        }
+    }
+}
+
+/* Raise the field around an end point at eighth (qx, qy) of cell (cx, cy),
+ * one tile's part at a time (most stamps lie in one). */
 static void field_stamp(fgs_grid *g, int32_t cx, int32_t cy, int32_t qx, int32_t qy)
 {
     int32_t x0 = clamp_cell(cx - R, g->width), x1 = clamp_cell(cx + R, g->width);
     int32_t y0 = clamp_cell(cy - R, g->height), y1 = clamp_cell(cy + R, g->height);
-    int32_t x, y;
-    plane p = fine_field(g);
-    if (((x0 ^ x1) | (y0 ^ y1)) >> TS == 0) {
-        /* one tile (most stamps): one directory look-up */
-        uint8_t *t = tile_w(g, cx >> TS, cy >> TS);
-        if (t == NULL) {
-            return;
-        }
-        for (y = y0; y <= y1; y++) {
-            uint8_t *row = t + local_at(&p, 0, y);
-            for (x = x0; x <= x1; x++) {
-                uint8_t k = kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy);
-                if (row[x & TM] < k) {
-                    row[x & TM] = k;
-                }
-            }
-        }
-        return;
-    }
-    for (y = y0; y <= y1; y++) {
-        for (x = x0; x <= x1; x++) {
-            plane_raise(g, &p, x, y, kernel_at(g, 8 * (x - cx) + 4 - qx, 8 * (y - cy) + 4 - qy));
+    int32_t xa, ya, xb, yb;
+    for (ya = y0; ya <= y1; ya = yb + 1) {
+        yb = (ya | TM) < y1 ? (ya | TM) : y1;
+        for (xa = x0; xa <= x1; xa = xb + 1) {
+            xb = (xa | TM) < x1 ? (xa | TM) : x1;
+            stamp_part(g, xa, xb, ya, yb, cx, cy, qx, qy);
         }
     }
 }
@@ -574,17 +591,22 @@ static void hit_at(fgs_grid *g, int32_t ix, int32_t iy, int32_t qx, int32_t qy)
     }
 }
 
-static void miss_cell(fgs_grid *g, int32_t ix, int32_t iy)
+/* One pass-through on cell (ix, iy) of tile t. */
+static void miss_in(fgs_grid *g, uint8_t *t, int32_t ix, int32_t iy)
 {
-    uint8_t *t = tile_w(g, ix >> TS, iy >> TS), old, v;
-    if (t == NULL) {
-        return;
-    }
-    old = nib_get(t, cell_local(ix, iy));
+    uint8_t old = nib_get(t, cell_local(ix, iy)), v;
     v = old ? old : FGS_GRID_NEUTRAL;
     v = (uint8_t)(v <= 1 + FGS_GRID_MISS ? 1 : v - FGS_GRID_MISS);
     if (v != old) {
         cell_write(g, ix, iy, t, old, v);
+    }
+}
+
+static void miss_cell(fgs_grid *g, int32_t ix, int32_t iy)
+{
+    uint8_t *t = tile_w(g, ix >> TS, iy >> TS);
+    if (t != NULL) {
+        miss_in(g, t, ix, iy);
     }
 }
 
@@ -656,10 +678,19 @@ static void trace(fgs_grid *g, int32_t x0, int32_t y0, int32_t x1, int32_t y1, b
     int32_t sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
     int32_t err = dx - dy;
     int32_t steps = dx > dy ? dx : dy;
-    int32_t n;
+    int32_t n, tx = -1, ty = -1;
+    uint8_t *t = NULL;
     for (n = 0; n < steps - (hit ? 1 : 0); n++) {
         int32_t e2 = 2 * err;
-        miss_cell(g, x0, y0);
+        if ((x0 >> TS) != tx || (y0 >> TS) != ty || t == NULL) {
+            /* a new tile (a full pool: asked, and counted, cell by cell) */
+            tx = x0 >> TS;
+            ty = y0 >> TS;
+            t = tile_w(g, tx, ty);
+        }
+        if (t != NULL) {
+            miss_in(g, t, x0, y0);
+        }
         if (e2 > -dy) {
             err -= dy;
             x0 += sx;

@@ -22,9 +22,7 @@
 
 typedef struct fgs_fitness {
     const fgs_grid *grid;
-    size_t plane_off;                /* the field plane read, fine or coarse: its offset in a tile */
-    int32_t shift;                   /* log2 of its cells a tile side */
-    int32_t field_width;
+    int32_t field_width;             /* the plane read (fine or coarse field): its extent */
     int32_t field_height;
     fgs_real cell_m;                 /* that plane's cell size */
     bool coarse;                     /* coarse plane: end points only, no penalties */
