@@ -710,7 +710,8 @@ static bool geometry_bad(const fgs_scan *scan) { return fgs_scan_check(scan) != 
 fgs_result fgs_grid_add_scan(fgs_grid *g, const fgs_pose *pose, const fgs_scan *scan,
                              fgs_grid_update_stats *stats)
 {
-    fgs_grid_update_stats st = {0, 0, 0};
+    fgs_grid_update_stats st = {0, 0, 0, 0};
+    uint32_t full;
     fgs_pose laser;
     fgs_real inv_res, lx, ly, c, s;
     fgs_real w, h;
@@ -720,6 +721,7 @@ fgs_result fgs_grid_add_scan(fgs_grid *g, const fgs_pose *pose, const fgs_scan *
         return FGS_ERR_ARG;
     }
     fgs_pose_compose(pose, &scan->mount, &laser);
+    full = g->tiles_full;
     inv_res = FGS_DIV(FGS_ONE, g->resolution_m);
     lx = fgs_grid_cell_coord(laser.x, g->origin_x, inv_res);
     ly = fgs_grid_cell_coord(laser.y, g->origin_y, inv_res);
@@ -759,6 +761,7 @@ fgs_result fgs_grid_add_scan(fgs_grid *g, const fgs_pose *pose, const fgs_scan *
         seen(g, ix1, iy1);
         st.beams_used++;
     }
+    st.writes_dropped = g->tiles_full - full;
     if (stats != NULL) {
         *stats = st;
     }

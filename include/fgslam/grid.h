@@ -126,6 +126,7 @@ typedef struct fgs_grid_update_stats {
     uint32_t beams_used;    /* beams traced */
     uint32_t beams_clipped; /* beams cut at the map edge */
     uint32_t beams_none;    /* no-return beams, not traced */
+    uint32_t writes_dropped; /* cell and field writes dropped: no tile slot left (tiles_full grew by this) */
 } fgs_grid_update_stats;
 
 /* Bytes of caller storage for a width x height grid with a slot for each
