@@ -28,26 +28,42 @@
 #define HOT static inline
 #endif
 
-HOT const uint8_t *tile_of(const fgs_grid *g, int32_t ix, int32_t iy, int32_t shift)
+/* The grid's directory and pool, copied into locals by each loop so that
+ * they stay in registers. */
+typedef struct tiles {
+    const uint16_t *dir;
+    const uint8_t *pool;
+    size_t across;
+} tiles;
+
+HOT tiles tiles_of(const fgs_grid *g)
 {
-    return g->pool + (size_t)g->dir[(size_t)(iy >> shift) * (size_t)g->tiles_x + (size_t)(ix >> shift)] *
-                         FGS_GRID_TILE_BYTES;
+    tiles t;
+    t.dir = g->dir;
+    t.pool = g->pool;
+    t.across = (size_t)g->tiles_x;
+    return t;
+}
+
+HOT const uint8_t *tile_of(tiles t, int32_t ix, int32_t iy, int32_t shift)
+{
+    return t.pool + (size_t)t.dir[(size_t)(iy >> shift) * t.across + (size_t)(ix >> shift)] * FGS_GRID_TILE_BYTES;
 }
 
 HOT size_t cell_local(int32_t ix, int32_t iy) { return ((size_t)(iy & TM) << TS) + (size_t)(ix & TM); }
 
 /* Counter of cell (ix, iy), in the map. */
-HOT uint8_t cell_at(const fgs_grid *g, int32_t ix, int32_t iy)
+HOT uint8_t cell_at(tiles t, int32_t ix, int32_t iy)
 {
     size_t li = cell_local(ix, iy);
-    return (uint8_t)((tile_of(g, ix, iy, TS)[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
+    return (uint8_t)((tile_of(t, ix, iy, TS)[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
 }
 
 /* Byte of plane (sh, off) at (ix, iy), in the plane. */
-HOT uint8_t plane_at(const fgs_grid *g, int32_t ix, int32_t iy, int32_t sh, size_t off)
+HOT uint8_t plane_at(tiles t, int32_t ix, int32_t iy, int32_t sh, size_t off)
 {
     int32_t m = (1 << sh) - 1;
-    return tile_of(g, ix, iy, sh)[off + ((size_t)(iy & m) << sh) + (size_t)(ix & m)];
+    return tile_of(t, ix, iy, sh)[off + ((size_t)(iy & m) << sh) + (size_t)(ix & m)];
 }
 
 static fgs_result prepare(fgs_fitness *f, const fgs_grid *grid, const fgs_scan *scan, uint16_t stride, bool coarse)
@@ -170,7 +186,7 @@ static void frame(const fgs_fitness *f, const fgs_pose *pose, fgs_real *c, fgs_r
 
 /* Field of plane (sh, off), w x h, at a point (cell units, already
  * half-cell shifted), x SCALE; -1 outside. */
-HOT int32_t field_at(const fgs_grid *g, fgs_real wx, fgs_real wy, int32_t w, int32_t h, int32_t sh, size_t off)
+HOT int32_t field_at(tiles g, fgs_real wx, fgs_real wy, int32_t w, int32_t h, int32_t sh, size_t off)
 {
     int32_t ix, iy, lx, ly, m = (1 << sh) - 1;
     fgs_real fx, fy, top, bot, v;
@@ -209,8 +225,8 @@ HOT int32_t field_at(const fgs_grid *g, fgs_real wx, fgs_real wy, int32_t w, int
 /* The end points' score on the fine or the coarse plane (a constant). */
 HOT int32_t end_points(const fgs_fitness *f, fgs_real c, fgs_real s, fgs_real tx, fgs_real ty, bool coarse)
 {
-    const fgs_grid *g = f->grid;
-    const int32_t w = coarse ? g->coarse_width : g->width, h = coarse ? g->coarse_height : g->height;
+    const tiles g = tiles_of(f->grid);
+    const int32_t w = f->field_width, h = f->field_height;
     int32_t score = 0;
     uint16_t i;
     for (i = 0; i < f->count; i++) {
@@ -235,8 +251,8 @@ HOT int32_t end_points(const fgs_fitness *f, fgs_real c, fgs_real s, fgs_real tx
 /* f's plane at a point, as field_at. */
 static int32_t field_of(const fgs_fitness *f, fgs_real wx, fgs_real wy)
 {
-    return f->coarse ? field_at(f->grid, wx, wy, f->field_width, f->field_height, CS, FGS_GRID_TILE_CFIELD)
-                     : field_at(f->grid, wx, wy, f->field_width, f->field_height, TS, FGS_GRID_TILE_FIELD);
+    return f->coarse ? field_at(tiles_of(f->grid), wx, wy, f->field_width, f->field_height, CS, FGS_GRID_TILE_CFIELD)
+                     : field_at(tiles_of(f->grid), wx, wy, f->field_width, f->field_height, TS, FGS_GRID_TILE_FIELD);
 }
 
 int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
@@ -245,6 +261,7 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
     fgs_real c, s, tx, ty;
     int32_t score = 0;
     uint16_t i;
+    const tiles t = tiles_of(g);
     frame(f, pose, &c, &s, &tx, &ty);
     score = f->coarse ? end_points(f, c, s, tx, ty, true) : end_points(f, c, s, tx, ty, false);
     for (i = 0; i < f->probe_count; i++) {
@@ -260,7 +277,7 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
             ix = TRUNC(wx);
             iy = TRUNC(wy);
             if (ix < g->width && iy < g->height &&
-                tile_of(g, ix, iy, TS)[FGS_GRID_TILE_FIELD + cell_local(ix, iy)] == 255) {
+                tile_of(t, ix, iy, TS)[FGS_GRID_TILE_FIELD + cell_local(ix, iy)] == 255) {
                 score -= f->opaque_penalty;
             }
         }
@@ -290,7 +307,7 @@ static uint16_t count_hits(const fgs_fitness *f, const fgs_pose *pose, uint16_t 
             /* the cell the end point falls in (idx is the interpolation's corner) */
             int32_t ix = TRUNC(wx + FGS_ONE / 2), iy = TRUNC(wy + FGS_ONE / 2);
             if (ix >= g->width || iy >= g->height) continue;
-            seen = (uint16_t)(seen + (cell_at(g, ix, iy) != 0));
+            seen = (uint16_t)(seen + (cell_at(tiles_of(g), ix, iy) != 0));
         }
     }
     if (known != NULL) *known = seen;
@@ -368,6 +385,7 @@ static void keep_best(const fgs_fitness_sweep_config *cfg, const fgs_pose *p, in
  * plane); -1 as soon as it cannot beat to_beat (keep_best would drop it). */
 HOT int32_t lattice_score(const fgs_fitness *f, fgs_real tx, fgs_real ty, int32_t to_beat, bool coarse)
 {
+    const tiles t = tiles_of(f->grid);
     int32_t v = 0;
     uint16_t i;
     for (i = 0; i < f->count; i++) {
@@ -380,8 +398,7 @@ HOT int32_t lattice_score(const fgs_fitness *f, fgs_real tx, fgs_real ty, int32_
         cx = TRUNC(wx);
         cy = TRUNC(wy);
         if (cx < f->field_width && cy < f->field_height) {
-            v += coarse ? plane_at(f->grid, cx, cy, CS, FGS_GRID_TILE_CFIELD)
-                        : plane_at(f->grid, cx, cy, TS, FGS_GRID_TILE_FIELD);
+            v += coarse ? plane_at(t, cx, cy, CS, FGS_GRID_TILE_CFIELD) : plane_at(t, cx, cy, TS, FGS_GRID_TILE_FIELD);
         }
     }
     return v;
@@ -469,7 +486,7 @@ fgs_real fgs_fitness_contradiction(const fgs_fitness *f, const fgs_pose *pose)
         ix = TRUNC(wx);
         iy = TRUNC(wy);
         if (ix >= g->width || iy >= g->height) continue;
-        t = tile_of(g, ix, iy, TS);
+        t = tile_of(tiles_of(g), ix, iy, TS);
         li = cell_local(ix, iy);
         n = (uint8_t)((t[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
         if (n != 0 && n <= FGS_GRID_FREE_MAX && t[FGS_GRID_TILE_FIELD + li] < 50) {
