@@ -3,9 +3,13 @@
  * Input: byte 0 bit 0 set: the CRCs are made right before parsing, so the
  * fuzzer reaches the checks behind them (bit 1: the payload CRC over the
  * bytes the header's length names, or over all that follow); the rest is
- * the file. Checked: describe says "ok" exactly when parse succeeds; an
- * accepted snapshot writes back to the same cell plane, restores into its
- * own grid, and a refused one leaves the grid memory untouched. */
+ * the file (version 2; a version 1 header, byte 8 = 1, gets its CRCs at
+ * its own offsets). Checked: describe says "ok" exactly when parse
+ * succeeds; the memory asked for is bounded by the stored window; an
+ * accepted snapshot writes back to a snapshot of the same cells (its window
+ * the seen box and the field's reach: no larger than the stored one), which
+ * restores into its own grid; a refused one leaves the grid memory
+ * untouched. */
 #include <string.h>
 
 #include "fgslam/snapshot.h"
@@ -35,13 +39,16 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         abort();
     }
     memcpy(buf, data + 1, n);
-    if ((data[0] & 1u) && n >= FGS_SNAPSHOT_HEADER_BYTES) {
-        uint32_t plen = (uint32_t)buf[60] | ((uint32_t)buf[61] << 8) | ((uint32_t)buf[62] << 16) |
-                        ((uint32_t)buf[63] << 24);
-        size_t avail = n - FGS_SNAPSHOT_HEADER_BYTES;
-        size_t cover = (data[0] & 2u) || plen > avail ? avail : plen;
-        wr32(buf + 64, fgs_snapshot_crc32(0, buf + FGS_SNAPSHOT_HEADER_BYTES, cover));
-        wr32(buf + 68, fgs_snapshot_crc32(0, buf, 68));
+    if ((data[0] & 1u) && n >= 12) {
+        size_t hb = buf[8] == 1 ? 72u : FGS_SNAPSHOT_HEADER_BYTES;
+        if (n >= hb) {
+            uint32_t plen = (uint32_t)buf[60] | ((uint32_t)buf[61] << 8) | ((uint32_t)buf[62] << 16) |
+                            ((uint32_t)buf[63] << 24);
+            size_t avail = n - hb;
+            size_t cover = (data[0] & 2u) || plen > avail ? avail : plen;
+            wr32(buf + 64, fgs_snapshot_crc32(0, buf + hb, cover));
+            wr32(buf + hb - 4, fgs_snapshot_crc32(0, buf, hb - 4));
+        }
     }
     r = fgs_snapshot_peek(buf, n, &info);
     if (r != FGS_OK) {
@@ -50,8 +57,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     }
     FUZZ_CHECK(info.total_bytes <= n);
-    FUZZ_CHECK(info.grid_bytes == fgs_grid_bytes_needed(info.width, info.height));
-    FUZZ_CHECK(info.grid_bytes <= 16u * n + 4096u); /* the payload's length bounds the memory asked for */
+    FUZZ_CHECK(info.grid_bytes == fgs_grid_tiled_bytes_needed(info.width, info.height, info.tiles));
+    /* the window (at most 2 n cells) and the fields' reach around it bound the tiles */
+    FUZZ_CHECK(info.tiles <= (uint32_t)((info.win_w + 40) / FGS_GRID_TILE + 2) *
+                                 (uint32_t)((info.win_h + 40) / FGS_GRID_TILE + 2));
     mem = malloc(info.grid_bytes);
     if (mem == NULL) {
         abort();
@@ -72,18 +81,34 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         m.seq = info2.seq;
         m.flags = info2.flags;
         cap = fgs_snapshot_bytes(&g, m.flags);
-        FUZZ_CHECK(cap == info2.total_bytes);
+        FUZZ_CHECK(cap >= FGS_SNAPSHOT_HEADER_BYTES && cap - FGS_SNAPSHOT_HEADER_BYTES <= info2.payload_bytes);
         again = malloc(cap);
         if (again == NULL) {
             abort();
         }
         FUZZ_CHECK(fgs_snapshot_write(&g, &m, again, cap, &len) == FGS_OK);
         FUZZ_CHECK(len == cap);
-        /* payload identical; the geometry to the micrometre may round */
-        FUZZ_CHECK(memcmp(again + FGS_SNAPSHOT_HEADER_BYTES, buf + FGS_SNAPSHOT_HEADER_BYTES,
-                          len - FGS_SNAPSHOT_HEADER_BYTES) == 0);
-        FUZZ_CHECK(memcmp(again + 8, buf + 8, 16) == 0); /* version .. height */
+        FUZZ_CHECK(memcmp(again + 12, buf + 12, 12) == 0); /* flags, width, height */
         FUZZ_CHECK(fgs_snapshot_restore(again, len, &g, NULL) == FGS_OK);
+        {
+            /* the written snapshot holds the same cells */
+            fgs_grid g2;
+            fgs_snapshot_info i3;
+            uint8_t *mem2;
+            int32_t x, y;
+            FUZZ_CHECK(fgs_snapshot_peek(again, len, &i3) == FGS_OK);
+            mem2 = malloc(i3.grid_bytes);
+            if (mem2 == NULL) {
+                abort();
+            }
+            FUZZ_CHECK(fgs_snapshot_parse(again, len, &g2, mem2, i3.grid_bytes, NULL) == FGS_OK);
+            for (y = info2.win_y; y < info2.win_y + info2.win_h; y++) {
+                for (x = info2.win_x; x < info2.win_x + info2.win_w; x++) {
+                    FUZZ_CHECK(fgs_grid_get(&g, x, y) == fgs_grid_get(&g2, x, y));
+                }
+            }
+            free(mem2);
+        }
         if (fgs_snapshot_restore(buf, n, &g, NULL) != FGS_OK) {
             /* only a geometry that did not survive the micrometre round trip may differ */
             FUZZ_CHECK(memcmp(again + 24, buf + 24, 24) != 0);
