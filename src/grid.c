@@ -54,24 +54,21 @@ typedef struct plane {
     int32_t w, h;   /* the plane's extent */
 } plane;
 
-static plane fine_field(const fgs_grid *g)
-{
-    plane p;
-    p.off = FGS_GRID_TILE_FIELD;
-    p.shift = TS;
-    p.w = g->width;
-    p.h = g->height;
-    return p;
-}
-
-static plane coarse_plane(const fgs_grid *g, size_t off)
+static plane plane_of(size_t off, int32_t shift, int32_t w, int32_t h)
 {
     plane p;
     p.off = off;
-    p.shift = CS;
-    p.w = g->coarse_width;
-    p.h = g->coarse_height;
+    p.shift = shift;
+    p.w = w;
+    p.h = h;
     return p;
+}
+
+static plane fine_field(const fgs_grid *g) { return plane_of(FGS_GRID_TILE_FIELD, TS, g->width, g->height); }
+
+static plane coarse_plane(const fgs_grid *g, size_t off)
+{
+    return plane_of(off, CS, g->coarse_width, g->coarse_height);
 }
 
 static size_t dir_at(const fgs_grid *g, int32_t tx, int32_t ty)

@@ -62,15 +62,15 @@ int main(int argc, char **argv)
         m.flags = FGS_SNAPSHOT_FIELD;
         if (getenv("KILL_NAIVE") != NULL) {
             /* the control experiment: overwrite in place, as a naive saver would */
-            uint8_t hdr[FGS_SNAPSHOT_HEADER_BYTES];
+            uint8_t hdr[FGS_SNAPSHOT_HEADER_BYTES], chunk[4096];
             FILE *f = fopen(argv[1], "wb");
-            size_t k, len;
-            const uint8_t *part;
+            size_t at, total = fgs_snapshot_bytes(&g, m.flags) - sizeof hdr;
             fgs_snapshot_header(&g, &m, hdr);
             fwrite(hdr, 1, sizeof hdr, f);
-            for (k = 0; k < fgs_snapshot_part_count(&m); k++) {
-                fgs_snapshot_part(&g, k, &part, &len);
-                fwrite(part, 1, len, f);
+            for (at = 0; at < total; at += sizeof chunk) {
+                size_t k = total - at < sizeof chunk ? total - at : sizeof chunk;
+                fgs_snapshot_payload(&g, m.flags, at, chunk, k);
+                fwrite(chunk, 1, k, f);
             }
             fclose(f);
         } else if (fgs_snapio_save(&g, &m, argv[1], err, sizeof err) != FGS_OK) {

@@ -56,22 +56,7 @@ static void guards_intact(const guarded *m)
     }
 }
 
-/* Brute force: the best kernel over occupied cells within the radius. */
-static uint8_t field_reference(const fgs_grid *g, int32_t x, int32_t y, bool coarse)
-{
-    int32_t w = coarse ? g->coarse_width : g->width, h = coarse ? g->coarse_height : g->height, dx, dy;
-    uint8_t best = 0;
-    for (dy = -FGS_GRID_FIELD_RADIUS; dy <= FGS_GRID_FIELD_RADIUS; dy++) {
-        for (dx = -FGS_GRID_FIELD_RADIUS; dx <= FGS_GRID_FIELD_RADIUS; dx++) {
-            int32_t ox = x + dx, oy = y + dy, d2 = 64 * (dx * dx + dy * dy);
-            bool occ;
-            if (ox < 0 || oy < 0 || ox >= w || oy >= h) continue;
-            occ = coarse ? fgs_grid_coarse_count(g, ox, oy) != 0 : fgs_grid_get(g, ox, oy) >= FGS_GRID_OCC_MIN;
-            if (occ && d2 < FGS_GRID_KERNEL_TABLE && g->kernel[d2] > best) best = g->kernel[d2];
-        }
-    }
-    return best;
-}
+#define field_reference synth_field_reference
 
 /* Cells set and cleared at random around the corner where four tiles
  * meet, in grid a there and in grid b the same cells half a tile further

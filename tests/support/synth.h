@@ -29,4 +29,8 @@ void synth_scan(const synth_world *w, double x, double y, double theta, int n, d
  * would have built it. Returns the grid's storage (malloc: free it), or NULL. */
 uint8_t *synth_mapped_room(synth_world *w, fgs_grid *g, int32_t cells, fgs_scan *scratch);
 
+/* Brute force: the field (coarse: the coarse field) a grid should hold at
+ * (x, y): the best kernel over occupied cells within the radius. */
+uint8_t synth_field_reference(const fgs_grid *g, int32_t x, int32_t y, bool coarse);
+
 #endif
