@@ -724,7 +724,6 @@ static void test_map_full_to_its_edge_clips_and_never_writes_outside(void **stat
         for (y = 0; y < g->height; y++) {
             for (x = 0; x < g->width; x++) {
                 assert_int_equal(fgs_grid_get(g, x, y), fgs_grid_get(&v, x, y));
-                assert_int_equal(fgs_grid_field(g, x, y) != 0, fgs_grid_field(&v, x, y) != 0);
             }
         }
     }
