@@ -6,8 +6,9 @@
 
 void fgs_slam_config_default(fgs_slam_config *cfg)
 {
-    cfg->map_width = 1024;
-    cfg->map_height = 1024;
+    cfg->map_width = 16384; /* 819 m at 5 cm */
+    cfg->map_height = 16384;
+    cfg->map_tiles = 1024;  /* 6.5 MiB: 10,000 m^2 of explored map */
     cfg->resolution_m = FGS_R(0.05);
     cfg->keyframes = 2048;
     cfg->keyframe_m = FGS_R(0.5);
@@ -48,7 +49,8 @@ size_t fgs_slam_bytes_needed(const fgs_slam_config *cfg)
     if (cfg == NULL) {
         return 0;
     }
-    g = fgs_grid_bytes_needed(cfg->map_width, cfg->map_height);
+    g = cfg->map_tiles == 0 ? fgs_grid_bytes_needed(cfg->map_width, cfg->map_height)
+                            : fgs_grid_tiled_bytes_needed(cfg->map_width, cfg->map_height, cfg->map_tiles);
     k = fgs_kf_bytes_needed(cfg->keyframes);
     n = fgs_graph_nodes_bytes(cfg->keyframes);
     if (g == 0 || k == 0 || n == 0) {
@@ -91,9 +93,9 @@ fgs_result fgs_slam_init(fgs_slam *s, const fgs_slam_config *cfg, void *buf, siz
     origin.x = -FGS_MUL(FGS_I(cfg->map_width / 2), cfg->resolution_m);
     origin.y = -FGS_MUL(FGS_I(cfg->map_height / 2), cfg->resolution_m);
     origin.theta = 0;
-    rc = (cfg->zeroed_buffer ? fgs_grid_init_zeroed : fgs_grid_init)(
-        &s->grid, p, bytes - (size_t)(p - (uint8_t *)buf), cfg->map_width, cfg->map_height, cfg->resolution_m,
-        &origin);
+    rc = (cfg->zeroed_buffer ? fgs_grid_init_tiled_zeroed : fgs_grid_init_tiled)(
+        &s->grid, p, bytes - (size_t)(p - (uint8_t *)buf), cfg->map_width, cfg->map_height,
+        cfg->map_tiles == 0 ? FGS_GRID_MAX_TILES : cfg->map_tiles, cfg->resolution_m, &origin);
     if (rc != FGS_OK) {
         return rc;
     }

@@ -314,12 +314,12 @@ static void test_absurd_odometry_is_rejected_and_map_kept(void **state)
     step(&w, 0.3, 0.1);
     assert_int_equal(feed(&w, 181, 2000000), FGS_OK);
     copy = malloc(gbytes);
-    memcpy(copy, slam.grid.cells, gbytes);
+    memcpy(copy, slam.grid.mem, gbytes);
     synth_scan(&world, 0, 0, 0, 181, 30, 0, 1, &scan);
     assert_int_equal(fgs_slam_update(&slam, &jump, &scan, NULL), FGS_ERR_RANGE);
     jump.x = FGS_FROM_DOUBLE(NAN);
     assert_int_equal(fgs_slam_update(&slam, &jump, &scan, NULL), FGS_ERR_RANGE);
-    assert_memory_equal(copy, slam.grid.cells, gbytes);
+    assert_memory_equal(copy, slam.grid.mem, gbytes);
     assert_int_equal(slam.scans, 2);
     free(copy);
     /* a spike: the next reading near the old odometry goes on from it */

@@ -32,6 +32,9 @@
 /* keyframe store: 8192 at 0.5 m is 4 km of path (only the pages used
  * become resident: the buffer is calloc'd) */
 #define DEFAULT_KEYFRAMES 8192
+/* Map tiles of the default buffer: 3600 x 6656 bytes = 22.9 MiB, what
+ * MIT Killian Court (232 x 198 m) takes with room to spare. */
+#define DEFAULT_MAP_TILES 3600
 
 typedef struct options {
     const char *log;
@@ -42,6 +45,7 @@ typedef struct options {
     bool have_surface;
     double surface;
     long map_cells;
+    long map_tiles;
     double resolution_m;
     unsigned long seed;
     bool have_seed;
@@ -74,7 +78,9 @@ static void usage(FILE *f)
             "  -o DIR              output directory (created if missing)\n"
             "  --odometry-only     map at the odometry poses, no search\n"
             "  --surface S         tile | carpet | a value in 0..1 (0 slippery .. 1 rough)\n"
-            "  --map-size CELLS    square map side in cells (default 2048)\n"
+            "  --map-size CELLS    square map extent in cells (default 16384: 819 m at 5 cm)\n"
+            "  --map-tiles N       map tiles the buffer holds, of %d x %d cells and %u bytes each\n"
+            "                      (default %d, 0: the whole extent); the map grows tile by tile\n"
             "  --resolution M      cell size in metres (default 0.05)\n"
             "  --seed N            GA random seed\n"
             "  --max-range M       laser maximum range, overriding the log\n"
@@ -90,7 +96,7 @@ static void usage(FILE *f)
             "  --loop-correction C graph | backward (the thesis')\n"
             "  --strict            stop at the first malformed line (exit 2)\n"
             "  --quiet             no progress or summary\n",
-            DEFAULT_KEYFRAMES, FGS_GA_MAX_POP);
+            FGS_GRID_TILE, FGS_GRID_TILE, (unsigned)FGS_GRID_TILE_BYTES, DEFAULT_MAP_TILES, DEFAULT_KEYFRAMES, FGS_GA_MAX_POP);
 }
 
 static bool parse_double(const char *s, double *out)
@@ -138,6 +144,11 @@ static bool option_value(options *o, const char *a, const char *v)
     } else if (strcmp(a, "--map-size") == 0) {
         if (!parse_long(v, &o->map_cells) || o->map_cells < 16 || o->map_cells > 32768) {
             fprintf(stderr, "fgslam-replay: --map-size takes 16..32768 cells, not %s\n", v);
+            return false;
+        }
+    } else if (strcmp(a, "--map-tiles") == 0) {
+        if (!parse_long(v, &o->map_tiles) || o->map_tiles < 0 || o->map_tiles > (long)FGS_GRID_MAX_TILES) {
+            fprintf(stderr, "fgslam-replay: --map-tiles takes 0..%u, not %s\n", FGS_GRID_MAX_TILES, v);
             return false;
         }
     } else if (strcmp(a, "--resolution") == 0) {
@@ -209,7 +220,8 @@ static int parse_args(int argc, char **argv, options *o)
 {
     int i;
     memset(o, 0, sizeof *o);
-    o->map_cells = 2048;
+    o->map_cells = 16384;
+    o->map_tiles = DEFAULT_MAP_TILES;
     o->resolution_m = 0.05;
     o->keyframes = DEFAULT_KEYFRAMES;
     o->keyframe_m = -1;
@@ -379,6 +391,7 @@ int main(int argc, char **argv)
     ccfg.max_range_m = o.max_range_m;
     fgs_slam_config_default(&scfg);
     scfg.map_width = scfg.map_height = (int32_t)o.map_cells;
+    scfg.map_tiles = (uint32_t)o.map_tiles;
     scfg.resolution_m = FGS_FROM_DOUBLE(o.resolution_m);
     scfg.odometry_only = o.odometry_only;
     if (o.have_seed) {
@@ -554,6 +567,15 @@ int main(int argc, char **argv)
     }
     if (!o.quiet && nrows >= PROGRESS_EVERY) {
         fputc('\n', stderr);
+    }
+    if (fgs_slam_map(&slam)->tiles_full > 0) {
+        fprintf(stderr, "fgslam-replay: warning: the map ran out of tiles (%lu of %lu taken), %lu writes dropped: "
+                "part of what was seen is not in the map (--map-tiles)\n", (unsigned long)fgs_slam_map(&slam)->tiles_used,
+                (unsigned long)fgs_slam_map(&slam)->tiles, (unsigned long)fgs_slam_map(&slam)->tiles_full);
+    } else if (!o.quiet) {
+        fprintf(stderr, "fgslam-replay: map: %lu of %lu tiles taken (%.1f MiB)\n",
+                (unsigned long)fgs_slam_map(&slam)->tiles_used, (unsigned long)fgs_slam_map(&slam)->tiles,
+                fgs_slam_map(&slam)->tiles_used * (double)FGS_GRID_TILE_BYTES / 1048576.0);
     }
     if (stale_stamps > 0) {
         fprintf(stderr, "fgslam-replay: %lu scans have a timestamp not after the previous one\n", stale_stamps);

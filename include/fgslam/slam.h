@@ -5,7 +5,7 @@
  *
  * Usage:
  *   fgs_slam_config cfg; fgs_slam_config_default(&cfg);
- *   cfg.map_width = cfg.map_height = 2048;
+ *   cfg.map_tiles = 1024;      // map tiles the buffer holds (grid.h)
  *   static uint8_t mem[...];   // >= fgs_slam_bytes_needed(&cfg)
  *   static fgs_slam slam;      // ~ 250 KiB of work state: make it static
  *   fgs_slam_init(&slam, &cfg, mem, sizeof mem);
@@ -27,9 +27,14 @@
  * is kept relative to its keyframe (step info anchor_id, anchor_rel), so a
  * loop correction moves it too: fgs_slam_scan_pose gives its final pose.
  *
- * Memory: the caller's buffer holds the grid (1.5 bytes a cell), the
- * keyframe store (fgs_kf_bytes_needed: about 2 * FGS_MAX_BEAMS + 260 bytes
- * each) and the pose graph's nodes (44 bytes a keyframe).
+ * Memory: the caller's buffer holds the grid, the keyframe store
+ * (fgs_kf_bytes_needed: about 2 * FGS_MAX_BEAMS + 260 bytes each) and the
+ * pose graph's nodes (44 bytes a keyframe). The grid covers map_width x
+ * map_height cells (the extent: 819 m square by default) but stores only
+ * the tiles scans reach, up to map_tiles of FGS_GRID_TILE_BYTES (6656 at
+ * 64 x 64 cells: 3.2 m square at 5 cm); when they are all taken the map
+ * goes on in them and the grid counts what it drops (fgs_slam_map()->
+ * tiles_full, fgs_slam_step_info.map.writes_dropped).
  */
 #ifndef FGS_SLAM_H
 #define FGS_SLAM_H
@@ -44,8 +49,9 @@
 #include "predictor.h"
 
 typedef struct fgs_slam_config {
-    int32_t map_width;          /* cells */
+    int32_t map_width;          /* cells: the map's extent (robot at its centre) */
     int32_t map_height;
+    uint32_t map_tiles;         /* tile slots in the buffer (grid.h), 1..FGS_GRID_MAX_TILES; 0: every tile of the extent */
     fgs_real resolution_m;
     uint32_t keyframes;         /* keyframe store capacity (full: fgs_kf_thin's policy, never overwritten) */
     fgs_real keyframe_m;        /* a scan becomes a keyframe when the robot moved this far ... */
@@ -120,10 +126,7 @@ typedef struct fgs_slam_step_info {
     fgs_loop_event loop;        /* loop closure this scan */
 } fgs_slam_step_info;
 
-#define FGS_LOOP_MAP_BYTES                                                                            \
-    (((size_t)FGS_LOOP_MAP_CELLS * FGS_LOOP_MAP_CELLS + 1) / 2 + (size_t)FGS_LOOP_MAP_CELLS * FGS_LOOP_MAP_CELLS + \
-     2 * (size_t)((FGS_LOOP_MAP_CELLS + FGS_GRID_COARSE - 1) / FGS_GRID_COARSE) *                        \
-         (size_t)((FGS_LOOP_MAP_CELLS + FGS_GRID_COARSE - 1) / FGS_GRID_COARSE))
+#define FGS_LOOP_MAP_BYTES FGS_GRID_BYTES(FGS_LOOP_MAP_CELLS, FGS_LOOP_MAP_CELLS)
 
 typedef enum fgs_loop_phase {
     FGS_LOOP_IDLE = 0,
