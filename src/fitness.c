@@ -14,6 +14,58 @@
 #define FRAC(v) ((v) - (fgs_real)(int32_t)(v))
 #endif
 
+/* Reads through the grid's tiles (grid.h): the directory gives a cell's
+ * tile, slot 0 being a tile of zeros. The readers of the hot loops take
+ * the plane (tile shift, offset) as constants and are forced inline where
+ * the compiler allows, so each loop reads one plane with no variable
+ * shift (measured: +55 % instructions a scan when gcc kept field_at a call). */
+#define TS FGS_GRID_TILE_SHIFT
+#define TM (FGS_GRID_TILE - 1)
+#define CS (FGS_GRID_TILE_SHIFT - FGS_GRID_COARSE_SHIFT)
+#if defined(__GNUC__)
+#define HOT static inline __attribute__((always_inline))
+#else
+#define HOT static inline
+#endif
+
+/* The grid's directory and pool, copied into locals by each loop so that
+ * they stay in registers. */
+typedef struct tiles {
+    const uint16_t *dir;
+    const uint8_t *pool;
+    size_t across;
+} tiles;
+
+HOT tiles tiles_of(const fgs_grid *g)
+{
+    tiles t;
+    t.dir = g->dir;
+    t.pool = g->pool;
+    t.across = (size_t)g->tiles_x;
+    return t;
+}
+
+HOT const uint8_t *tile_of(tiles t, int32_t ix, int32_t iy, int32_t shift)
+{
+    return t.pool + (size_t)t.dir[(size_t)(iy >> shift) * t.across + (size_t)(ix >> shift)] * FGS_GRID_TILE_BYTES;
+}
+
+HOT size_t cell_local(int32_t ix, int32_t iy) { return ((size_t)(iy & TM) << TS) + (size_t)(ix & TM); }
+
+/* Counter of cell (ix, iy), in the map. */
+HOT uint8_t cell_at(tiles t, int32_t ix, int32_t iy)
+{
+    size_t li = cell_local(ix, iy);
+    return (uint8_t)((tile_of(t, ix, iy, TS)[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
+}
+
+/* Byte of plane (sh, off) at (ix, iy), in the plane. */
+HOT uint8_t plane_at(tiles t, int32_t ix, int32_t iy, int32_t sh, size_t off)
+{
+    int32_t m = (1 << sh) - 1;
+    return tile_of(t, ix, iy, sh)[off + ((size_t)(iy & m) << sh) + (size_t)(ix & m)];
+}
+
 static fgs_result prepare(fgs_fitness *f, const fgs_grid *grid, const fgs_scan *scan, uint16_t stride, bool coarse)
 {
     fgs_real inv_res, ox, oy;
@@ -23,12 +75,10 @@ static fgs_result prepare(fgs_fitness *f, const fgs_grid *grid, const fgs_scan *
     }
     f->coarse = coarse;
     if (coarse) {
-        f->field = grid->coarse_field;
         f->field_width = grid->coarse_width;
         f->field_height = grid->coarse_height;
         f->cell_m = FGS_MUL(grid->resolution_m, FGS_I(FGS_GRID_COARSE));
     } else {
-        f->field = grid->field;
         f->field_width = grid->width;
         f->field_height = grid->height;
         f->cell_m = grid->resolution_m;
@@ -134,28 +184,75 @@ static void frame(const fgs_fitness *f, const fgs_pose *pose, fgs_real *c, fgs_r
     *ty = fgs_grid_cell_coord(pose->y, g->origin_y, inv_res) - FGS_ONE / 2;
 }
 
-/* Field at a point (cell units, already half-cell shifted), x SCALE; -1 outside. */
-static inline int32_t field_at(const fgs_fitness *f, fgs_real wx, fgs_real wy, size_t *idx_out)
+/* Field of plane (sh, off), w x h, at a point (cell units, already
+ * half-cell shifted), x SCALE; -1 outside. */
+HOT int32_t field_at(tiles g, fgs_real wx, fgs_real wy, int32_t w, int32_t h, int32_t sh, size_t off)
 {
-    int32_t ix, iy, w = f->field_width;
+    int32_t ix, iy, lx, ly, m = (1 << sh) - 1;
     fgs_real fx, fy, top, bot, v;
-    const uint8_t *p;
+    int32_t p0, p1, p2, p3;
     if (wx < 0 || wy < 0) {
         return -1;
     }
     ix = TRUNC(wx);
     iy = TRUNC(wy);
-    if (ix >= w - 1 || iy >= f->field_height - 1) {
+    if (ix >= w - 1 || iy >= h - 1) {
         return -1;
     }
     fx = FRAC(wx);
     fy = FRAC(wy);
-    *idx_out = (size_t)iy * (size_t)w + (size_t)ix;
-    p = f->field + *idx_out;
-    top = FGS_I(p[0]) + FGS_MUL(fx, FGS_I((int32_t)p[1] - (int32_t)p[0]));
-    bot = FGS_I(p[w]) + FGS_MUL(fx, FGS_I((int32_t)p[w + 1] - (int32_t)p[w]));
+    lx = ix & m;
+    ly = iy & m;
+    if (lx != m && ly != m) {
+        /* the four corners in one tile */
+        const uint8_t *p = tile_of(g, ix, iy, sh) + off + ((size_t)ly << sh) + (size_t)lx;
+        p0 = p[0];
+        p1 = p[1];
+        p2 = p[(size_t)1 << sh];
+        p3 = p[((size_t)1 << sh) + 1u];
+    } else {
+        p0 = plane_at(g, ix, iy, sh, off);
+        p1 = plane_at(g, ix + 1, iy, sh, off);
+        p2 = plane_at(g, ix, iy + 1, sh, off);
+        p3 = plane_at(g, ix + 1, iy + 1, sh, off);
+    }
+    top = FGS_I(p0) + FGS_MUL(fx, FGS_I(p1 - p0));
+    bot = FGS_I(p2) + FGS_MUL(fx, FGS_I(p3 - p2));
     v = top + FGS_MUL(fy, bot - top);
     return TRUNC(v * SCALE);
+}
+
+/* The end points' score on the fine or the coarse plane (a constant). */
+HOT int32_t end_points(const fgs_fitness *f, fgs_real c, fgs_real s, fgs_real tx, fgs_real ty, bool coarse)
+{
+    const tiles g = tiles_of(f->grid);
+    const int32_t w = f->field_width, h = f->field_height;
+    int32_t score = 0;
+    uint16_t i;
+    for (i = 0; i < f->count; i++) {
+        fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
+        fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
+        int32_t v = coarse ? field_at(g, wx, wy, w, h, CS, FGS_GRID_TILE_CFIELD)
+                           : field_at(g, wx, wy, w, h, TS, FGS_GRID_TILE_FIELD);
+        if (v > 0) {
+            score += v;
+        } else if (v == 0 && !coarse) {
+            /* nothing near: penalise only if the map has seen this space
+             * free (the interpolation's corner cell) */
+            uint8_t n = cell_at(g, TRUNC(wx), TRUNC(wy));
+            if (n != 0 && n <= FGS_GRID_FREE_MAX) {
+                score -= f->free_penalty;
+            }
+        }
+    }
+    return score;
+}
+
+/* f's plane at a point, as field_at. */
+static int32_t field_of(const fgs_fitness *f, fgs_real wx, fgs_real wy)
+{
+    return f->coarse ? field_at(tiles_of(f->grid), wx, wy, f->field_width, f->field_height, CS, FGS_GRID_TILE_CFIELD)
+                     : field_at(tiles_of(f->grid), wx, wy, f->field_width, f->field_height, TS, FGS_GRID_TILE_FIELD);
 }
 
 int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
@@ -164,22 +261,9 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
     fgs_real c, s, tx, ty;
     int32_t score = 0;
     uint16_t i;
+    const tiles t = tiles_of(g);
     frame(f, pose, &c, &s, &tx, &ty);
-    for (i = 0; i < f->count; i++) {
-        fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
-        fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
-        size_t idx = 0;
-        int32_t v = field_at(f, wx, wy, &idx);
-        if (v > 0) {
-            score += v;
-        } else if (v == 0 && !f->coarse) {
-            /* nothing near: penalise only if the map has seen this space free */
-            uint8_t n = (uint8_t)((g->cells[idx >> 1] >> ((idx & 1u) * 4u)) & 0x0Fu);
-            if (n != 0 && n <= FGS_GRID_FREE_MAX) {
-                score -= f->free_penalty;
-            }
-        }
-    }
+    score = f->coarse ? end_points(f, c, s, tx, ty, true) : end_points(f, c, s, tx, ty, false);
     for (i = 0; i < f->probe_count; i++) {
         int k;
         for (k = 0; k < FGS_FITNESS_PROBES; k++) {
@@ -192,7 +276,8 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
             }
             ix = TRUNC(wx);
             iy = TRUNC(wy);
-            if (ix < g->width && iy < g->height && g->field[(size_t)iy * (size_t)g->width + (size_t)ix] == 255) {
+            if (ix < g->width && iy < g->height &&
+                tile_of(t, ix, iy, TS)[FGS_GRID_TILE_FIELD + cell_local(ix, iy)] == 255) {
                 score -= f->opaque_penalty;
             }
         }
@@ -214,18 +299,15 @@ static uint16_t count_hits(const fgs_fitness *f, const fgs_pose *pose, uint16_t 
     for (i = 0; i < f->count; i++) {
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
         fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
-        size_t idx = 0;
-        int32_t v = field_at(f, wx, wy, &idx);
+        int32_t v = field_of(f, wx, wy);
         if (v >= MATCH_FIELD * SCALE) {
             hits++;
             seen++;
         } else if (v >= 0 && known != NULL) {
             /* the cell the end point falls in (idx is the interpolation's corner) */
             int32_t ix = TRUNC(wx + FGS_ONE / 2), iy = TRUNC(wy + FGS_ONE / 2);
-            size_t k;
             if (ix >= g->width || iy >= g->height) continue;
-            k = (size_t)iy * (size_t)g->width + (size_t)ix;
-            seen = (uint16_t)(seen + (((g->cells[k >> 1] >> ((k & 1u) * 4u)) & 0x0Fu) != 0));
+            seen = (uint16_t)(seen + (cell_at(tiles_of(g), ix, iy) != 0));
         }
     }
     if (known != NULL) *known = seen;
@@ -298,6 +380,30 @@ static void keep_best(const fgs_fitness_sweep_config *cfg, const fgs_pose *p, in
     }
 }
 
+/* The sweep's score of the rotated end points (rx, ry) at lattice point
+ * (tx, ty): nearest cell, no interpolation (the lattice is as coarse as the
+ * plane); -1 as soon as it cannot beat to_beat (keep_best would drop it). */
+HOT int32_t lattice_score(const fgs_fitness *f, fgs_real tx, fgs_real ty, int32_t to_beat, bool coarse)
+{
+    const tiles t = tiles_of(f->grid);
+    int32_t v = 0;
+    uint16_t i;
+    for (i = 0; i < f->count; i++) {
+        fgs_real wx = f->rx[i] + tx, wy = f->ry[i] + ty;
+        int32_t cx, cy;
+        if ((i & 3u) == 3u && v + 255 * (int32_t)(f->count - i) <= to_beat) {
+            return -1;
+        }
+        if (wx < 0 || wy < 0) continue;
+        cx = TRUNC(wx);
+        cy = TRUNC(wy);
+        if (cx < f->field_width && cy < f->field_height) {
+            v += coarse ? plane_at(t, cx, cy, CS, FGS_GRID_TILE_CFIELD) : plane_at(t, cx, cy, TS, FGS_GRID_TILE_FIELD);
+        }
+    }
+    return v;
+}
+
 fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_fitness_sweep_config *cfg,
                              fgs_pose *best, int32_t *best_fitness, size_t capacity, size_t *count)
 {
@@ -336,7 +442,7 @@ fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_f
             for (ix = -steps; ix <= steps; ix++) {
                 fgs_pose p;
                 fgs_real tx, ty;
-                int32_t v = 0, to_beat;
+                int32_t v, to_beat;
                 p.x = center->x + FGS_MUL(FGS_I(ix), cfg->step_m);
                 p.y = center->y + FGS_MUL(FGS_I(iy), cfg->step_m);
                 p.theta = a;
@@ -349,20 +455,7 @@ fgs_result fgs_fitness_sweep(fgs_fitness *f, const fgs_pose *center, const fgs_f
                 ty = fgs_grid_cell_coord(p.y, f->grid->origin_y, inv_res);
                 /* a full list drops a pose that cannot beat its last entry */
                 to_beat = n == capacity ? best_fitness[capacity - 1] : -1;
-                for (i = 0; i < f->count; i++) {
-                    fgs_real wx = rx[i] + tx, wy = ry[i] + ty;
-                    int32_t cx, cy;
-                    if ((i & 3u) == 3u && v + 255 * (int32_t)(f->count - i) <= to_beat) {
-                        v = -1; /* cannot beat the last kept basin: keep_best would drop it */
-                        break;
-                    }
-                    if (wx < 0 || wy < 0) continue;
-                    cx = TRUNC(wx);
-                    cy = TRUNC(wy);
-                    if (cx < f->field_width && cy < f->field_height) {
-                        v += f->field[(size_t)cy * (size_t)f->field_width + (size_t)cx];
-                    }
-                }
+                v = f->coarse ? lattice_score(f, tx, ty, to_beat, true) : lattice_score(f, tx, ty, to_beat, false);
                 if (v >= 0) {
                     keep_best(cfg, &p, v, best, best_fitness, capacity, &n);
                 }
@@ -386,15 +479,17 @@ fgs_real fgs_fitness_contradiction(const fgs_fitness *f, const fgs_pose *pose)
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx + FGS_ONE / 2;
         fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty + FGS_ONE / 2;
         int32_t ix, iy;
-        size_t idx;
+        const uint8_t *t;
+        size_t li;
         uint8_t n;
         if (wx < 0 || wy < 0) continue;
         ix = TRUNC(wx);
         iy = TRUNC(wy);
         if (ix >= g->width || iy >= g->height) continue;
-        idx = (size_t)iy * (size_t)g->width + (size_t)ix;
-        n = (uint8_t)((g->cells[idx >> 1] >> ((idx & 1u) * 4u)) & 0x0Fu);
-        if (n != 0 && n <= FGS_GRID_FREE_MAX && g->field[idx] < 50) {
+        t = tile_of(tiles_of(g), ix, iy, TS);
+        li = cell_local(ix, iy);
+        n = (uint8_t)((t[li >> 1] >> ((li & 1u) * 4u)) & 0x0Fu);
+        if (n != 0 && n <= FGS_GRID_FREE_MAX && t[FGS_GRID_TILE_FIELD + li] < 50) {
             bad++;
         }
     }

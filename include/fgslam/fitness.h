@@ -22,8 +22,7 @@
 
 typedef struct fgs_fitness {
     const fgs_grid *grid;
-    const uint8_t *field;            /* the field plane read: fine or coarse */
-    int32_t field_width;
+    int32_t field_width;             /* the plane read (fine or coarse field): its extent */
     int32_t field_height;
     fgs_real cell_m;                 /* that plane's cell size */
     bool coarse;                     /* coarse plane: end points only, no penalties */
