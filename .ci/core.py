@@ -225,34 +225,52 @@ def struct_sizes(target, defines=()):
     return res
 
 
+TILE = 64            # FGS_GRID_TILE at the default FGS_GRID_TILE_SHIFT
+TILE_BYTES = 6656    # FGS_GRID_TILE_BYTES: 1.5 bytes a cell + 2 per 4 x 4 cells
+DEFAULT_EXTENT, DEFAULT_TILES, DEFAULT_KEYFRAMES = 16384, 1024, 2048  # fgs_slam_config_default
+
+
+def kf_bytes(sz, k):
+    """The keyframe store and the pose graph's nodes for k keyframes (keyframes.h, graph.h): each keyframe's
+    struct, ranges (2 B), index link (4) and bucket (4, buckets a power of two >= k), 44 bytes of nodes."""
+    buckets = 16
+    while buckets < k:
+        buckets *= 2
+    return k * (sz["keyframe"] + 2 * 721 + 4 + 44) + 4 * buckets
+
+
 def default_ram(sz):
-    """fgs_slam + fgs_slam_bytes_needed() for fgs_slam_config_default: 1024 x 1024 cells, 1024 keyframes."""
-    k = 1024
-    kf = (k * sz["keyframe"] + 7) // 8 * 8 + k * 721 * 2
-    return sz["slam"] + 8 + kf + grid_bytes(1024, 1024)
+    """fgs_slam + fgs_slam_bytes_needed() for fgs_slam_config_default (16384^2 extent, 1024 tiles, 2048 keyframes)."""
+    return sz["slam"] + kf_bytes(sz, DEFAULT_KEYFRAMES) + tiled_bytes(DEFAULT_EXTENT, DEFAULT_EXTENT, DEFAULT_TILES)
+
+
+def tiled_bytes(w, h, tiles):
+    """FGS_GRID_TILED_BYTES: directory (2 bytes a tile of the extent) + the zero tile + the pool."""
+    across = lambda n: (n + TILE - 1) // TILE
+    return 1 + 2 * across(w) * across(h) + (tiles + 1) * TILE_BYTES
 
 
 def grid_bytes(w, h):
-    n = w * h
-    return (n + 1) // 2 + n + 2 * ((w + 3) // 4) * ((h + 3) // 4)
+    """FGS_GRID_BYTES: a grid with a slot for every tile of its extent (the loop-verification map)."""
+    across = lambda n: (n + TILE - 1) // TILE
+    return tiled_bytes(w, h, across(w) * across(h))
 
 
 def formula(target):
-    """sizeof(fgs_slam) = c0 + cB B + cP P + cE E + cN N + cM M + grid_bytes(L, L), fitted by compiling
+    """sizeof(fgs_slam) = c0 + cB B + cP P + cE E + cM M + grid_bytes(L, L), fitted by compiling
     with each capacity doubled; the loop map's share is checked, not fitted."""
     base = struct_sizes(target)
     d = {k: struct_sizes(target, [k + "=" + str(v)]) for k, v in
          (("FGS_MAX_BEAMS", 1442), ("FGS_GA_MAX_POP", 512), ("FGS_GRAPH_MAX_EDGES", 1024),
-          ("FGS_GRAPH_MAX_NODES", 4096), ("FGS_LOOP_MAP_CELLS", 512), ("FGS_GA_MEMO", 2048))}
+          ("FGS_LOOP_MAP_CELLS", 512), ("FGS_GA_MEMO", 2048))}
     c = {"B": (d["FGS_MAX_BEAMS"]["slam"] - base["slam"]) / 721.0,
          "P": (d["FGS_GA_MAX_POP"]["slam"] - base["slam"]) / 256.0,
          "E": (d["FGS_GRAPH_MAX_EDGES"]["slam"] - base["slam"]) / 512.0,
-         "N": (d["FGS_GRAPH_MAX_NODES"]["slam"] - base["slam"]) / 2048.0,
          "M": (d["FGS_GA_MEMO"]["slam"] - base["slam"]) / 1024.0}
     loop_share = d["FGS_LOOP_MAP_CELLS"]["slam"] - base["slam"]
     if abs(loop_share - (grid_bytes(512, 512) - grid_bytes(256, 256))) > 64:
         raise SystemExit("size: the loop map does not cost grid_bytes(L, L): fix the formula")
-    c0 = (base["slam"] - c["B"] * 721 - c["P"] * 256 - c["E"] * 512 - c["N"] * 2048 - c["M"] * 1024 -
+    c0 = (base["slam"] - c["B"] * 721 - c["P"] * 256 - c["E"] * 512 - c["M"] * 1024 -
           grid_bytes(256, 256))
     kb = (d["FGS_MAX_BEAMS"]["keyframe"] - base["keyframe"]) / 721.0
     k0 = base["keyframe"] - kb * 721
@@ -275,8 +293,8 @@ def main():
     if a.mode == "size":
         print("core (src/) per target at the default capacities (FGS_MAX_BEAMS 721, FGS_GA_MAX_POP 256, FGS_GA_MEMO 1024), %s;"
               % a.opt)
-        print("RAM: fgs_slam + fgs_slam_bytes_needed() of fgs_slam_config_default (1024 x 1024 cells, 1024 "
-              "keyframes) + stack")
+        print("RAM: fgs_slam + fgs_slam_bytes_needed() of fgs_slam_config_default (16384 x 16384 cell extent, "
+              "1024 tiles, 2048 keyframes) + stack")
         print("%-17s %7s %6s %6s %9s %12s %7s %9s" % ("target", "text", "data", "bss", "fgs_slam", "fgs_keyframe",
                                                    "stack", "RAM"))
     for t in a.targets.split(","):
@@ -322,13 +340,13 @@ def main():
             depth, _ = deepest(out)
             print("%-17s %7d %6d %6d %9d %12d %7d %7.2f MiB" % (t, text, data, bss, base["slam"], base["keyframe"],
                                                               depth, (default_ram(base) + depth) / 1048576.0))
-            formulas.append("%-17s %d + %.0f B + %.0f P + %.0f E + %.0f N + %.3f M + G(L, L)  |  G(W, H) + K (%.0f + %.0f B)"
-                            " + 8  |  %d" % (t, c0, c["B"], c["P"], c["E"], c["N"], c["M"], k0, kb + 2, depth))
+            formulas.append("%-17s %d + %.0f B + %.0f P + %.0f E + %.3f M + G(L, L)  |  T(W, H, N) + K (%.0f + %.0f B)"
+                            " + 4 buckets  |  %d" % (t, c0, c["B"], c["P"], c["E"], c["M"], k0 + 48, kb + 2, depth))
     if formulas:
         print("RAM, bytes = sizeof(fgs_slam) | caller buffer (fgs_slam_bytes_needed) | stack of fgs_slam_update;")
-        print("B FGS_MAX_BEAMS, P FGS_GA_MAX_POP, E FGS_GRAPH_MAX_EDGES, N FGS_GRAPH_MAX_NODES, M FGS_GA_MEMO,")
-        print("L FGS_LOOP_MAP_CELLS,")
-        print("W x H map cells, K keyframes, G(w, h) = ceil(w h / 2) + w h + 2 ceil(w/4) ceil(h/4) (a grid):")
+        print("B FGS_MAX_BEAMS, P FGS_GA_MAX_POP, E FGS_GRAPH_MAX_EDGES, M FGS_GA_MEMO, L FGS_LOOP_MAP_CELLS;")
+        print("W x H map extent in cells, N map tiles, K keyframes (buckets: the power of two >= K);")
+        print("T(w, h, n) = 1 + 2 ceil(w/64) ceil(h/64) + (n + 1) 6656, G(w, h) = T(w, h, ceil(w/64) ceil(h/64)):")
         for f in formulas:
             print(f)
     if a.mode == "check":
