@@ -74,11 +74,14 @@
 #include <unistd.h>
 
 #include "carmen.h"
+#include "clock.h"
 #include "fgslam/lms200.h"
 #include "fgslam/p2os.h"
 
 #define OUTQ 16384
+#define FGS_SIM_LMS_TYPE "LMS200;30106" /* the 0xBA type string sicktoolbox knows as an LMS 200 */
 #define SIP_PERIOD_S 0.1
+#define PIO_SIP_TAIL 12 /* ARCOS SIP bytes after the sonar readings (see pio_send_sip) */
 #define WATCHDOG_S 2.0
 #define TWO_PI 6.283185307179586
 
@@ -238,6 +241,7 @@ typedef struct options {
     double speed;
     long skip, scans;
     bool continuous;
+    double lms_config_delay;
     double linger;
     const char *link_dir;
     const char *capture;
@@ -281,32 +285,6 @@ static void on_signal(int sig)
 {
     (void)sig;
     quit = 1;
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
-}
-
-static double realtime_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
-}
-
-static double sim_t0;
-
-/* stderr message with the time since start (the format ends with its newline) */
-static void simlog(const char *fmt, ...)
-{
-    va_list ap;
-    fprintf(stderr, "fgslam-sim: %7.3f ", now_s() - sim_t0);
-    va_start(ap, fmt);
-    vfprintf(stderr, fmt, ap);
-    va_end(ap);
 }
 
 static bool chance(double p)
@@ -374,7 +352,7 @@ static bool pty_create(pty_end *e)
     e->peer = false;
     e->qhead = e->qlen = 0;
     e->credit = 0;
-    e->last_pace = now_s();
+    e->last_pace = fgs_clock_mono_s();
     return true;
 }
 
@@ -488,9 +466,13 @@ typedef struct lms_dev {
     uint32_t pending_baud;
     bool streaming;
     bool install;
+    uint8_t mode;        /* operating mode byte of the last accepted 0x20 (0x25 after power-on) */
     uint16_t angle, res;
     uint8_t cfg[FGS_LMS_CONFIG_BYTES];
     uint32_t seen_bad_crc;
+    double config_due;   /* a configuration write in progress: its 0xF7 reply is due then (0: none) */
+    uint8_t config_ok;   /* that reply's accepted byte */
+    unsigned long busy_telegrams; /* telegrams that arrived while a configuration write was in progress */
     size_t next_scan;    /* log-rate mode: next log scan to send */
     unsigned long scans_sent, scans_missed, scans_busy;
 } lms_dev;
@@ -502,6 +484,8 @@ static void lms_power_on(lms_dev *d)
     d->pending_baud = 0;
     d->streaming = false;
     d->install = false;
+    d->mode = FGS_LMS_MODE_REQUEST;
+    d->config_due = 0;
     d->angle = 180;
     d->res = 50;
     memset(d->cfg, 0, sizeof d->cfg);
@@ -558,13 +542,53 @@ static void lms_send_scan(lms_dev *d, const log_scan *s)
     }
 }
 
+/* The 0xB1 status block (FGS_LMS_STATUS_BYTES, after the command byte) at
+ * the offsets sicktoolbox's _getSickStatus reads (its payload index minus
+ * one: the command byte is its index 0); fields the drivers do not read are
+ * zero. Values: see docs/protocols.md. */
+static void lms_status_block(const lms_dev *d, uint8_t st[FGS_LMS_STATUS_BYTES])
+{
+    memset(st, 0, FGS_LMS_STATUS_BYTES);
+    memcpy(st + 0, "V02.30 ", 7);                     /* system software version */
+    st[7] = d->mode;                                  /* operating mode */
+    st[8] = 0;                                        /* device status: 0 no error */
+    st[66] = 75;                                      /* motor revolutions (u16), scans per second */
+    st[101] = d->cfg[FGS_LMS_CFG_MEASURING_MODE];     /* measuring mode */
+    st[106] = (uint8_t)d->angle;                      /* scan angle, deg (u16) */
+    st[107] = (uint8_t)(d->angle >> 8);
+    st[108] = (uint8_t)d->res;                        /* angular resolution, 0.01 deg (u16) */
+    st[109] = (uint8_t)(d->res >> 8);
+    st[119] = FGS_LMS_ADDR;                           /* device address */
+    st[121] = d->cfg[FGS_LMS_CFG_UNITS];              /* measured value unit */
+    st[122] = 0;                                      /* laser on */
+    memcpy(st + 123, "V01.10 ", 7);                   /* boot PROM version */
+}
+
+/* The 0xF7 reply of a configuration write, once its (EEPROM) time is over. */
+static void lms_config_done(lms_dev *d)
+{
+    uint8_t data[1 + FGS_LMS_CONFIG_BYTES];
+    data[0] = d->config_ok;
+    memcpy(data + 1, d->cfg, FGS_LMS_CONFIG_BYTES);
+    d->config_due = 0;
+    lms_reply(d, FGS_LMS_REPLY_CONFIGURE, data, sizeof data);
+}
+
 static void lms_handle(lms_dev *d, const fgs_lms_telegram *t, const log_scan *current)
 {
     static const uint8_t ack = FGS_LMS_ACK;
-    uint8_t data[1 + FGS_LMS_CONFIG_BYTES + 4];
+    uint8_t data[FGS_LMS_STATUS_BYTES];
+    if (d->config_due > 0) {
+        /* writing its EEPROM: the device does not listen (the host must wait) */
+        d->busy_telegrams++;
+        if (opt->verbose) {
+            fgs_clock_log("lms: telegram 0x%02X ignored: configuration write in progress", t->cmd);
+        }
+        return;
+    }
     enqueue(&d->end, &ack, 1);
     if (opt->verbose) {
-        simlog("lms: telegram 0x%02X (%u data bytes) at %u baud\n", t->cmd, t->data_len, (unsigned)d->end.baud);
+        fgs_clock_log("lms: telegram 0x%02X (%u data bytes) at %u baud", t->cmd, t->data_len, (unsigned)d->end.baud);
     }
     switch (t->cmd) {
     case FGS_LMS_CMD_MODE: {
@@ -576,15 +600,18 @@ static void lms_handle(lms_dev *d, const fgs_lms_telegram *t, const log_scan *cu
                 memcmp(t->data + 1, FGS_LMS_PASSWORD, FGS_LMS_PASSWORD_BYTES) == 0) {
                 d->install = true;
                 d->streaming = false;
+                d->mode = mode;
             } else {
                 data[0] = FGS_LMS_MODE_BAD_PASSWORD;
             }
         } else if (mode == FGS_LMS_MODE_STREAM) {
             d->streaming = true;
             d->install = false;
+            d->mode = mode;
         } else if (mode == FGS_LMS_MODE_REQUEST) {
             d->streaming = false;
             d->install = false;
+            d->mode = mode;
         } else if (fgs_lms_mode_baud(mode, &baud) == FGS_OK) {
             d->pending_baud = baud; /* after this reply has gone out */
         } else {
@@ -617,12 +644,27 @@ static void lms_handle(lms_dev *d, const fgs_lms_telegram *t, const log_scan *cu
             (t->data[FGS_LMS_CFG_UNITS] == FGS_LMS_UNITS_CM || t->data[FGS_LMS_CFG_UNITS] == FGS_LMS_UNITS_MM) &&
             fgs_lms_range_mask(t->data[FGS_LMS_CFG_MEASURING_MODE]) != 0) {
             memcpy(d->cfg, t->data, FGS_LMS_CONFIG_BYTES);
-            data[0] = 0x01;
+            d->config_ok = 0x01;
+            if (opt->lms_config_delay > 0) {
+                /* the EEPROM write: the reply comes when it is done */
+                d->config_due = fgs_clock_mono_s() + opt->lms_config_delay;
+                break;
+            }
         } else {
-            data[0] = 0x00;
+            d->config_ok = 0x00;
         }
-        memcpy(data + 1, d->cfg, FGS_LMS_CONFIG_BYTES);
-        lms_reply(d, FGS_LMS_REPLY_CONFIGURE, data, 1 + FGS_LMS_CONFIG_BYTES);
+        lms_config_done(d);
+        break;
+    case FGS_LMS_CMD_STATUS:
+        lms_status_block(d, data);
+        lms_reply(d, FGS_LMS_REPLY_STATUS, data, FGS_LMS_STATUS_BYTES);
+        break;
+    case FGS_LMS_CMD_ERRORS:
+        /* (type, number) pairs of the errors held: none */
+        lms_reply(d, FGS_LMS_REPLY_ERRORS, NULL, 0);
+        break;
+    case FGS_LMS_CMD_TYPE:
+        lms_reply(d, FGS_LMS_REPLY_TYPE, (const uint8_t *)FGS_SIM_LMS_TYPE, sizeof FGS_SIM_LMS_TYPE - 1);
         break;
     case FGS_LMS_CMD_REQ_VALUES:
         if (current != NULL) {
@@ -650,7 +692,11 @@ typedef struct pio_dev {
     double last_rx;
     bool tripped;       /* watchdog stopped the robot */
     unsigned long trips;
-    double cmd_v, cmd_w; /* mm/s, rad/s */
+    double cmd_v, cmd_w; /* commanded: mm/s, rad/s */
+    double act_v, act_w; /* what the motors do, ramped to the command: mm/s, rad/s */
+    double vmax, wmax;   /* SETV mm/s, SETRV deg/s */
+    double acc, dec;     /* SETA mm/s^2 */
+    double racc, rdec;   /* SETRA deg/s^2 */
     bool commanded;
     double next_sip;
     double x, y, th;    /* the robot's own odometry, metres and radians */
@@ -660,6 +706,18 @@ typedef struct pio_dev {
     unsigned long sips;
 } pio_dev;
 
+/* The sim's motion limits: its own choice for a P3-AT class robot (the
+ * "Top" values cap what SETV/SETA/SETRV/SETRA may ask; the others are the
+ * values after a connection, sent in the configuration packet). */
+#define PIO_VEL_TOP 1200.0   /* mm/s */
+#define PIO_RVEL_TOP 300.0   /* deg/s */
+#define PIO_ACC_TOP 1000.0   /* mm/s^2 */
+#define PIO_RACC_TOP 300.0   /* deg/s^2 */
+#define PIO_VEL_MAX 750.0
+#define PIO_RVEL_MAX 100.0
+#define PIO_ACC 300.0
+#define PIO_RACC 100.0
+
 static void pio_reset_session(pio_dev *d)
 {
     fgs_p2os_parser_init(&d->parser);
@@ -667,6 +725,24 @@ static void pio_reset_session(pio_dev *d)
     d->open = false;
     d->commanded = false;
     d->cmd_v = d->cmd_w = 0;
+    d->act_v = d->act_w = 0;
+    d->vmax = PIO_VEL_MAX;
+    d->wmax = PIO_RVEL_MAX;
+    d->acc = d->dec = PIO_ACC;
+    d->racc = d->rdec = PIO_RACC;
+}
+
+static double clampd(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* Moves x toward target by at most rate * dt (accel when the magnitude grows, decel otherwise). */
+static double ramp(double x, double target, double accel, double decel, double dt)
+{
+    bool speeding_up = fabs(target) > fabs(x) && (x == 0 || (x > 0) == (target > 0));
+    double step = (speeding_up ? accel : decel) * dt;
+    if (target > x) {
+        return x + step >= target ? target : x + step;
+    }
+    return x - step <= target ? target : x - step;
 }
 
 static void pio_send(pio_dev *d, const uint8_t *pl, size_t n)
@@ -677,6 +753,8 @@ static void pio_send(pio_dev *d, const uint8_t *pl, size_t n)
         enqueue(&d->end, out, len);
     }
 }
+
+static void pio_send_config(pio_dev *d);
 
 static void pio_handle(pio_dev *d, const fgs_p2os_packet *pk, double now)
 {
@@ -721,24 +799,51 @@ static void pio_handle(pio_dev *d, const fgs_p2os_packet *pk, double now)
         d->x = d->y = d->th = 0;
         break;
     case FGS_P2OS_VEL:
-        d->cmd_v = c.value;
-        d->commanded = d->cmd_v != 0 || d->cmd_w != 0;
+        d->cmd_v = clampd(c.value, -d->vmax, d->vmax);
+        d->commanded = d->commanded || d->cmd_v != 0 || d->cmd_w != 0;
         break;
     case FGS_P2OS_RVEL:
-        d->cmd_w = c.value * M_PI / 180.0;
-        d->commanded = d->cmd_v != 0 || d->cmd_w != 0;
+        d->cmd_w = clampd(c.value, -d->wmax, d->wmax) * M_PI / 180.0;
+        d->commanded = d->commanded || d->cmd_v != 0 || d->cmd_w != 0;
+        break;
+    case FGS_P2OS_SETV:
+        d->vmax = clampd(fabs((double)c.value), 0, PIO_VEL_TOP);
+        break;
+    case FGS_P2OS_SETRV:
+        d->wmax = clampd(fabs((double)c.value), 0, PIO_RVEL_TOP);
+        break;
+    case FGS_P2OS_SETA:
+        /* positive: acceleration, negative: deceleration; 0 changes nothing */
+        if (c.value > 0) {
+            d->acc = clampd(c.value, 1, PIO_ACC_TOP);
+        } else if (c.value < 0) {
+            d->dec = clampd(-(double)c.value, 1, PIO_ACC_TOP);
+        }
+        break;
+    case FGS_P2OS_SETRA:
+        if (c.value > 0) {
+            d->racc = clampd(c.value, 1, PIO_RACC_TOP);
+        } else if (c.value < 0) {
+            d->rdec = clampd(-(double)c.value, 1, PIO_RACC_TOP);
+        }
+        break;
+    case FGS_P2OS_CONFIG:
+        pio_send_config(d);
         break;
     case FGS_P2OS_VEL2: {
         int l = (int8_t)(uint8_t)((uint32_t)c.value >> 8), r = (int8_t)(uint8_t)c.value;
         double lv = l * d->params.vel2_divisor, rv = r * d->params.vel2_divisor;
         d->cmd_v = (lv + rv) / 2.0;
         d->cmd_w = (rv - lv) * (d->params.diff_conv_urad / 1e6) / 2.0;
-        d->commanded = l != 0 || r != 0;
+        d->commanded = d->commanded || l != 0 || r != 0;
         break;
     }
     case FGS_P2OS_STOP:
+        d->cmd_v = d->cmd_w = 0; /* decelerates to a stop */
+        break;
     case FGS_P2OS_E_STOP:
         d->cmd_v = d->cmd_w = 0;
+        d->act_v = d->act_w = 0;
         d->commanded = false;
         break;
     default: break; /* PULSE and everything else: the watchdog was fed above */
@@ -770,11 +875,22 @@ static void pio_move(pio_dev *d, const logdata *L, double play_t, bool playing, 
         d->y = next.y;
         d->th = wrap_pi(next.theta);
     } else if (d->commanded && d->motors && !d->tripped) {
-        d->v = d->cmd_v / 1000.0;
-        d->w = d->cmd_w;
+        /* the motors follow the command within the SETA/SETRA limits */
+        d->act_v = ramp(d->act_v, d->cmd_v, d->acc, d->dec, dt);
+        d->act_w = ramp(d->act_w, d->cmd_w, d->racc * M_PI / 180.0, d->rdec * M_PI / 180.0, dt);
+        d->v = d->act_v / 1000.0;
+        d->w = d->act_w;
         d->x += d->v * cos(d->th) * dt;
         d->y += d->v * sin(d->th) * dt;
         d->th = wrap_pi(d->th + d->w * dt);
+        if (d->cmd_v == 0 && d->cmd_w == 0 && d->act_v == 0 && d->act_w == 0) {
+            d->commanded = false; /* stopped: the log drives again */
+        }
+    } else {
+        d->act_v = d->act_w = 0;
+        if (d->cmd_v == 0 && d->cmd_w == 0) {
+            d->commanded = false;
+        }
     }
     d->last_rel = rel;
 }
@@ -798,11 +914,126 @@ static void pio_send_sip(pio_dev *d)
     s.rvel = (int16_t)lround(r / vel);
     s.battery_dv = 128;
     s.flags = d->motors ? 1u : 0u;
-    s.trailing = 5; /* timer, analog, digin, digout: zeros */
-    if (fgs_p2os_build_sip(&s, out, sizeof out, &len) == FGS_OK) {
-        enqueue(&d->end, out, len);
-        d->sips++;
+    s.sonar_count = 0; /* no sonar model: every SIP says "no new readings" */
+    s.trailing = PIO_SIP_TAIL;
+    if (fgs_p2os_build_sip(&s, out, sizeof out, &len) == FGS_OK && len >= 5 + PIO_SIP_TAIL) {
+        /* the ARCOS fields after the sonar readings, in the order ARIA's
+         * ArRobot::processMotorPacket reads them */
+        uint8_t pl[FGS_P2OS_MAX_PAYLOAD];
+        size_t n = len - 5, k = n - PIO_SIP_TAIL;
+        long rot = lround(d->w * 180.0 / M_PI * 10.0);
+        memcpy(pl, out + 3, n);
+        pl[k + 0] = 0;                                        /* analog port selected (u16) */
+        pl[k + 1] = 0;
+        pl[k + 2] = 0;                                        /* analog */
+        pl[k + 3] = 0;                                        /* digital in */
+        pl[k + 4] = 0;                                        /* digital out */
+        pl[k + 5] = (uint8_t)(s.battery_dv * 10u & 0xFFu);    /* battery, 0.1 V (u16) */
+        pl[k + 6] = (uint8_t)((s.battery_dv * 10u) >> 8);
+        pl[k + 7] = 0;                                        /* charge state: not charging */
+        pl[k + 8] = (uint8_t)((unsigned long)rot & 0xFFu);    /* rotation speed, 0.1 deg/s (i16) */
+        pl[k + 9] = (uint8_t)(((unsigned long)rot >> 8) & 0xFFu);
+        pl[k + 10] = 0;                                       /* fault flags (u16) */
+        pl[k + 11] = 0;
+        if (fgs_p2os_frame(pl, n, out, sizeof out, &len) == FGS_OK) {
+            enqueue(&d->end, out, len);
+            d->sips++;
+        }
     }
+}
+
+/* Appends a little-endian field to a packet under construction. */
+static void put_u(uint8_t *pl, size_t *n, unsigned long v, unsigned bytes)
+{
+    unsigned i;
+    for (i = 0; i < bytes; i++) {
+        pl[(*n)++] = (uint8_t)((v >> (8 * i)) & 0xFFu);
+    }
+}
+
+static void put_str(uint8_t *pl, size_t *n, const char *str)
+{
+    size_t l = strlen(str) + 1;
+    memcpy(pl + *n, str, l);
+    *n += l;
+}
+
+/* The configuration packet (0x20), in the field order of ARIA's
+ * ArRobotConfigPacketReader; values: the sim's limits and P3-AT class
+ * figures (docs/protocols.md). */
+static void pio_send_config(pio_dev *d)
+{
+    uint8_t pl[FGS_P2OS_MAX_PAYLOAD];
+    size_t n = 0;
+    pl[n++] = FGS_P2OS_CONFIG_PACKET;
+    put_str(pl, &n, "Pioneer");       /* type */
+    put_str(pl, &n, "p3at-sh");       /* subtype */
+    put_str(pl, &n, "fgslam-sim");    /* serial number */
+    put_u(pl, &n, 0, 1);              /* (four motors) */
+    put_u(pl, &n, (unsigned long)PIO_RVEL_TOP, 2);
+    put_u(pl, &n, (unsigned long)PIO_VEL_TOP, 2);
+    put_u(pl, &n, (unsigned long)PIO_RACC_TOP, 2);
+    put_u(pl, &n, (unsigned long)PIO_ACC_TOP, 2);
+    put_u(pl, &n, 1000, 2);           /* PWM max */
+    put_str(pl, &n, "fgslam-sim");    /* name */
+    put_u(pl, &n, (unsigned long)lround(SIP_PERIOD_S * 1000), 1); /* SIP cycle, ms */
+    put_u(pl, &n, 0, 1);              /* host baud: 0 = 9600 */
+    put_u(pl, &n, 0, 1);              /* aux1 baud */
+    put_u(pl, &n, 0, 2);              /* gripper */
+    put_u(pl, &n, 0, 2);              /* front sonar */
+    put_u(pl, &n, 0, 1);              /* rear sonar */
+    put_u(pl, &n, 110, 2);            /* low battery, 0.1 V */
+    put_u(pl, &n, 16570, 2);          /* revcount */
+    put_u(pl, &n, (unsigned long)(WATCHDOG_S * 1000), 2); /* watchdog, ms */
+    put_u(pl, &n, 0, 1);              /* normal motor packets */
+    put_u(pl, &n, 255, 2);            /* stall value */
+    put_u(pl, &n, 100, 2);            /* stall count */
+    put_u(pl, &n, 300, 2);            /* joystick vel */
+    put_u(pl, &n, 50, 2);             /* joystick rot vel */
+    put_u(pl, &n, (unsigned long)lround(d->wmax), 2);
+    put_u(pl, &n, (unsigned long)lround(d->vmax), 2);
+    put_u(pl, &n, (unsigned long)lround(d->racc), 2);
+    put_u(pl, &n, (unsigned long)lround(d->rdec), 2);
+    put_u(pl, &n, 40, 2);             /* rot KP */
+    put_u(pl, &n, 20, 2);             /* rot KV */
+    put_u(pl, &n, 0, 2);              /* rot KI */
+    put_u(pl, &n, (unsigned long)lround(d->acc), 2);
+    put_u(pl, &n, (unsigned long)lround(d->dec), 2);
+    put_u(pl, &n, 40, 2);             /* trans KP */
+    put_u(pl, &n, 30, 2);             /* trans KV */
+    put_u(pl, &n, 0, 2);              /* trans KI */
+    put_u(pl, &n, 5, 1);              /* front bumpers */
+    put_u(pl, &n, 5, 1);              /* rear bumpers */
+    put_u(pl, &n, 0, 1);              /* charger */
+    put_u(pl, &n, 40, 1);             /* sonar cycle, ms */
+    put_u(pl, &n, 0, 1);              /* reset baud: no (the host stays at 9600) */
+    put_u(pl, &n, 0, 1);              /* gyro type: none */
+    put_u(pl, &n, 0, 2);              /* drift factor */
+    put_u(pl, &n, 0, 1);              /* aux2 baud */
+    put_u(pl, &n, 0, 1);              /* aux3 baud */
+    put_u(pl, &n, 0, 2);              /* ticks per mm */
+    put_u(pl, &n, 0, 2);              /* shutdown voltage */
+    put_str(pl, &n, "fgslam-sim");    /* firmware version */
+    put_u(pl, &n, 0, 2);              /* gyro CW */
+    put_u(pl, &n, 0, 2);              /* gyro CCW */
+    put_u(pl, &n, 0, 1);              /* kinematics delay */
+    put_u(pl, &n, 0, 2);              /* lateral vel top */
+    put_u(pl, &n, 0, 2);              /* lateral accel top */
+    put_u(pl, &n, 0, 2);              /* lateral vel max */
+    put_u(pl, &n, 0, 2);              /* lateral accel */
+    put_u(pl, &n, 0, 2);              /* lateral decel */
+    put_u(pl, &n, 0, 2);              /* charge threshold */
+    put_u(pl, &n, 0, 1);              /* PDB port */
+    put_u(pl, &n, 0, 2);              /* gyro rate limit */
+    put_u(pl, &n, 0, 1);              /* high temperature shutdown */
+    put_u(pl, &n, 0, 2);              /* power bits */
+    put_u(pl, &n, 0, 1);              /* battery type */
+    put_u(pl, &n, 0, 2);              /* state of charge low */
+    put_u(pl, &n, 0, 2);              /* state of charge shutdown */
+    put_str(pl, &n, "");              /* boot loader version */
+    put_u(pl, &n, 0, 4);              /* config flags */
+    put_u(pl, &n, 0, 2);              /* gyro firmware version */
+    pio_send(d, pl, n);
 }
 
 /* ---- main -------------------------------------------------------------------------- */
@@ -821,6 +1052,8 @@ static bool parse(int argc, char **argv, options *o)
     int i;
     memset(o, 0, sizeof *o);
     o->speed = 1.0;
+    o->continuous = true; /* a real LMS streams back to back */
+    o->lms_config_delay = 1.0;
     o->linger = 2.0;
     o->baud_check = true;
     o->fault_devices = DEV_LMS | DEV_PIONEER;
@@ -868,7 +1101,14 @@ static bool parse(int argc, char **argv, options *o)
         } else if (strcmp(a, "--lms-rate") == 0) {
             if (strcmp(v, "continuous") == 0) {
                 o->continuous = true;
-            } else if (strcmp(v, "log") != 0) {
+            } else if (strcmp(v, "log") == 0) {
+                o->continuous = false;
+            } else {
+                return false;
+            }
+        } else if (strcmp(a, "--lms-config-delay") == 0) {
+            o->lms_config_delay = atof(v);
+            if (!(o->lms_config_delay >= 0 && o->lms_config_delay <= 60)) {
                 return false;
             }
         } else if (strcmp(a, "--linger") == 0) {
@@ -940,7 +1180,7 @@ static void print_paths(const pty_end *e)
 {
     printf("%s=%s\n", e->name, e->link[0] != '\0' ? e->link : e->slave);
     fflush(stdout);
-    simlog("%s on %s%s%s\n", e->name, e->slave, e->link[0] ? " via " : "", e->link);
+    fgs_clock_log("%s on %s%s%s", e->name, e->slave, e->link[0] ? " via " : "", e->link);
 }
 
 static lms_dev lms;
@@ -968,7 +1208,7 @@ int main(int argc, char **argv)
         return 2;
     }
     fgs_rng_seed(&rng, o.seed);
-    sim_t0 = now_s();
+    fgs_clock_log_start("fgslam-sim");
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
     sigaction(SIGINT, &sa, NULL);
@@ -1003,9 +1243,9 @@ int main(int argc, char **argv)
             L.scans[L.nscans - 1].t - L.scans[0].t, o.speed);
 
     play_t = L.scans[0].t; /* the robot stands at the first scan until playback starts */
-    t_start = last = now_s();
+    t_start = last = fgs_clock_mono_s();
     while (!quit) {
-        double now = now_s(), dt = now - last, up = now - t_start;
+        double now = fgs_clock_mono_s(), dt = now - last, up = now - t_start;
         bool playing;
         uint8_t buf[2048];
         size_t got, off;
@@ -1020,7 +1260,7 @@ int main(int argc, char **argv)
             disconnected_done = true;
             for (k = 0; k < 2; k++) {
                 if (o.fault_devices & (k == 0 ? DEV_LMS : DEV_PIONEER)) {
-                    simlog("%s disconnected at %.1f s\n", ends[k]->name, up);
+                    fgs_clock_log("%s disconnected at %.1f s", ends[k]->name, up);
                     pty_destroy(ends[k]);
                     ends[k]->down = true;
                 }
@@ -1050,7 +1290,7 @@ int main(int argc, char **argv)
             stall_done = true;
             for (k = 0; k < 2; k++) {
                 if (o.fault_devices & (k == 0 ? DEV_LMS : DEV_PIONEER)) {
-                    simlog("%s stalls at %.1f s for %.1f s\n", ends[k]->name, up, o.stall_for);
+                    fgs_clock_log("%s stalls at %.1f s for %.1f s", ends[k]->name, up, o.stall_for);
                     ends[k]->stalled = true;
                 }
             }
@@ -1060,7 +1300,7 @@ int main(int argc, char **argv)
             unstall_at = -1;
             lms.end.stalled = pio.end.stalled = false;
             lms.end.qlen = pio.end.qlen = 0; /* what piled up during the stall is gone */
-            simlog("devices answer again at %.1f s\n", up);
+            fgs_clock_log("devices answer again at %.1f s", up);
         }
 
         /* ---- input ---- */
@@ -1121,16 +1361,17 @@ int main(int argc, char **argv)
             pio.tripped = true;
             pio.trips++;
             pio.cmd_v = pio.cmd_w = 0;
+            pio.act_v = pio.act_w = 0;
             pio.commanded = false;
-            simlog("pioneer watchdog: no packet for %.1f s, robot stopped\n", WATCHDOG_S);
+            fgs_clock_log("pioneer watchdog: no packet for %.1f s, robot stopped", WATCHDOG_S);
         }
 
         /* ---- playback clock ---- */
         if (!started && (o.start_now || (pio.motors && pio.open && lms.streaming))) {
             FILE *f;
             started = true;
-            play_start_real = realtime_s();
-            simlog("playback starts\n");
+            play_start_real = fgs_clock_wall_s();
+            fgs_clock_log("playback starts");
             if (o.clock != NULL && (f = fopen(o.clock, "w")) != NULL) {
                 fprintf(f, "%.6f %.6f %.6f\n", play_start_real, play_t, o.speed);
                 fclose(f);
@@ -1160,26 +1401,36 @@ int main(int argc, char **argv)
                 } else if (lms.streaming && lms.end.peer && !lms.end.stalled && !lms.end.down) {
                     lms_send_scan(&lms, &L.scans[lms.next_scan]);
                     if (scan_log != NULL) {
-                        fprintf(scan_log, "%.6f %.6f %lu\n", realtime_s(), L.scans[lms.next_scan].t,
+                        fprintf(scan_log, "%.6f %.6f %lu\n", fgs_clock_wall_s(), L.scans[lms.next_scan].t,
                                 (unsigned long)lms.next_scan);
                         fflush(scan_log);
                     }
                     if (o.verbose) {
-                        simlog("lms: scan %lu sent at wall %.4f, play %.4f (log scan %.4f), odometry %.4f %.4f %.3f deg\n",
-                               (unsigned long)lms.next_scan, realtime_s(), play_t, L.scans[lms.next_scan].t, pio.x,
+                        fgs_clock_log("lms: scan %lu sent at wall %.4f, play %.4f (log scan %.4f), odometry %.4f %.4f %.3f deg",
+                               (unsigned long)lms.next_scan, fgs_clock_wall_s(), play_t, L.scans[lms.next_scan].t, pio.x,
                                pio.y, pio.th * 180 / M_PI);
                     }
                 } else {
                     lms.scans_missed++;
                     if (o.verbose) {
-                        simlog("lms: scan %lu missed (%s)\n", (unsigned long)lms.next_scan,
+                        fgs_clock_log("lms: scan %lu missed (%s)", (unsigned long)lms.next_scan,
                                !lms.streaming ? "not streaming" : lms.end.stalled ? "stalled" : "no host");
                     }
                 }
                 lms.next_scan++;
             }
-        } else if (o.continuous && lms.streaming && lms.end.qlen == 0 && !lms.end.stalled) {
+        } else if (o.continuous && lms.streaming && lms.end.qlen == 0 && !lms.end.stalled && end_real < 0) {
+            /* back to back, as the real scanner streams: the scene of the
+             * current log scan, measured again */
+            unsigned long before = lms.scans_sent;
             lms_send_scan(&lms, current);
+            if (scan_log != NULL && lms.scans_sent != before) {
+                fprintf(scan_log, "%.6f %.6f %lu\n", fgs_clock_wall_s(), current->t, (unsigned long)cur_index);
+                fflush(scan_log);
+            }
+        }
+        if (lms.config_due > 0 && now >= lms.config_due) {
+            lms_config_done(&lms);
         }
 
         /* ---- the Pioneer's output ---- */
@@ -1196,9 +1447,10 @@ int main(int argc, char **argv)
         pump(&pio.end, DEV_PIONEER, now);
 
         /* ---- the end ---- */
-        if (started && end_real < 0 && play_t > L.scans[L.nscans - 1].t && lms.next_scan >= L.nscans) {
+        if (started && end_real < 0 && play_t > L.scans[L.nscans - 1].t &&
+            (o.continuous || lms.next_scan >= L.nscans)) {
             end_real = now + o.linger;
-            simlog("log played (%.1f s after start)\n", realtime_s() - play_start_real);
+            fgs_clock_log("log played (%.1f s after start)", fgs_clock_wall_s() - play_start_real);
         }
         if (end_real > 0 && now >= end_real && lms.end.qlen == 0) {
             break;
@@ -1211,9 +1463,9 @@ int main(int argc, char **argv)
 
     fprintf(stderr,
             "fgslam-sim: lms: %lu scans sent, %lu missed (not streaming), %lu skipped (line busy), %lu bytes out, %lu in, %lu corrupted, "
-            "%lu dropped, %lu garbled (baud), %lu overruns; bad CRCs seen %u\n",
+            "%lu dropped, %lu garbled (baud), %lu overruns; bad CRCs seen %u; %lu telegrams during configuration writes\n",
             lms.scans_sent, lms.scans_missed, lms.scans_busy, lms.end.sent, lms.end.received, lms.end.corrupted, lms.end.dropped,
-            lms.end.garbled, lms.end.overruns, lms.parser.stats.bad_crc);
+            lms.end.garbled, lms.end.overruns, lms.parser.stats.bad_crc, lms.busy_telegrams);
     fprintf(stderr,
             "fgslam-sim: pioneer: %lu SIPs, %lu bytes out, %lu in, %lu corrupted, %lu dropped, watchdog stops %lu\n",
             pio.sips, pio.end.sent, pio.end.received, pio.end.corrupted, pio.end.dropped, pio.trips);

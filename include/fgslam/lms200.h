@@ -58,12 +58,15 @@
 #define FGS_LMS_PASSWORD "SICK_LMS" /* installation mode password (8 characters) */
 #define FGS_LMS_PASSWORD_BYTES 8u
 #define FGS_LMS_CONFIG_BYTES 34u  /* configuration block of 0x74/0x77 */
+#define FGS_LMS_STATUS_BYTES 152u /* status block of 0xB1, before the status byte */
 
 /* ---- host commands ----------------------------------------------------------- */
 #define FGS_LMS_CMD_RESET 0x10u
 #define FGS_LMS_CMD_MODE 0x20u        /* operating mode / baud rate */
 #define FGS_LMS_CMD_REQ_VALUES 0x30u  /* data 0x01: one scan of all values */
 #define FGS_LMS_CMD_STATUS 0x31u
+#define FGS_LMS_CMD_ERRORS 0x32u      /* error and test messages */
+#define FGS_LMS_CMD_TYPE 0x3Au        /* device type string */
 #define FGS_LMS_CMD_VARIANT 0x3Bu     /* scan angle, angular resolution */
 #define FGS_LMS_CMD_READ_CONFIG 0x74u
 #define FGS_LMS_CMD_CONFIGURE 0x77u   /* installation mode only */
@@ -75,6 +78,8 @@
 #define FGS_LMS_REPLY_MODE 0xA0u
 #define FGS_LMS_REPLY_VALUES 0xB0u
 #define FGS_LMS_REPLY_STATUS 0xB1u
+#define FGS_LMS_REPLY_ERRORS 0xB2u
+#define FGS_LMS_REPLY_TYPE 0xBAu
 #define FGS_LMS_REPLY_VARIANT 0xBBu
 #define FGS_LMS_REPLY_CONFIG 0xF4u
 #define FGS_LMS_REPLY_CONFIGURE 0xF7u

@@ -66,8 +66,12 @@
 #define FGS_P2OS_SETA 5u
 #define FGS_P2OS_SETV 6u
 #define FGS_P2OS_SETO 7u    /* reset the odometry origin */
+#define FGS_P2OS_SETRV 10u  /* int: maximum rotation speed, deg/s */
 #define FGS_P2OS_VEL 11u    /* int: translation, mm/s */
+#define FGS_P2OS_CONFIG 18u /* request a configuration packet (type 0x20) */
 #define FGS_P2OS_RVEL 21u   /* int: rotation, deg/s, counter-clockwise positive */
+#define FGS_P2OS_SETRA 23u  /* int: rotation acceleration (+) or deceleration (-), deg/s^2 */
+#define FGS_P2OS_SONAR 28u  /* int: sonar on (1) / off (0) */
 #define FGS_P2OS_STOP 29u
 #define FGS_P2OS_VEL2 32u   /* int: low byte right, high byte left wheel (signed, vel2 units) */
 #define FGS_P2OS_E_STOP 55u
@@ -75,6 +79,7 @@
 /* Server packet types. */
 #define FGS_P2OS_SIP_STOPPED 0x32u
 #define FGS_P2OS_SIP_MOVING 0x33u
+#define FGS_P2OS_CONFIG_PACKET 0x20u /* reply to CONFIG */
 
 /* ---- checksum and building --------------------------------------------------- */
 /* Checksum of n payload bytes (command or type byte included). */
