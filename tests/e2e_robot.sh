@@ -60,7 +60,7 @@ run_case() {
     name=$1
     dir="$WORK/$name"
     mkdir -p "$dir"
-    "$BIN/fgslam-sim" "$WORK/short.log" --speed "$SPEED" --link-dir "$dir" --scan-log "$dir/scans.txt" \
+    "$BIN/fgslam-sim" "$WORK/short.log" --speed "$SPEED" --lms-rate log --link-dir "$dir" --scan-log "$dir/scans.txt" \
         --capture-lms "$dir/lms.cap" $2 > "$dir/sim.out" 2> "$dir/sim.err" &
     SIM_PID=$!
     i=0

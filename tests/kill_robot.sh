@@ -57,7 +57,7 @@ round=1
 while [ "$round" -le "$ROUNDS" ]; do
     dir="$WORK/r$round"
     mkdir -p "$dir"
-    "$BIN/fgslam-sim" "$LOG" --speed "$SPEED" --link-dir "$dir" --scan-log "$dir/scans.txt" \
+    "$BIN/fgslam-sim" "$LOG" --speed "$SPEED" --lms-rate log --link-dir "$dir" --scan-log "$dir/scans.txt" \
         >"$dir/sim.out" 2>"$dir/sim.err" &
     SIM_PID=$!
     i=0
