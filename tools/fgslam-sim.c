@@ -11,32 +11,44 @@
  * device comes back on a new pty and the link is moved to it).
  *
  * LMS200: starts at 9600 baud, 180 deg / 0.5 deg, cm, measuring mode 0;
- * answers mode changes (installation mode with the password, stream on/off,
- * baud 9600/19200/38400/500000), variant, read/write configuration and
- * single-scan requests, each preceded by ACK (NAK for a bad CRC). While
- * streaming it sends 0xB0 telegrams: each log scan once, at its log time
- * (--lms-rate log, default; a scan due while the previous telegram is still
- * on the line is skipped, as the real scanner skips scans the baud rate
- * cannot carry), or back to back, repeating the latest scan
- * (--lms-rate continuous). Bytes leave at the device's baud
+ * answers what a driver sends while setting it up: mode changes
+ * (installation mode with the password, stream on/off, baud
+ * 9600/19200/38400/500000), status (0x31 -> 0xB1, the block at the offsets
+ * sicktoolbox reads), errors (0x32 -> 0xB2, none), type (0x3A -> 0xBA
+ * "LMS200;30106"), variant (0x3B), read/write configuration (0x74, 0x77;
+ * a write takes --lms-config-delay, during which the device ignores
+ * telegrams, like an EEPROM write) and single-scan requests, each preceded
+ * by ACK (NAK for a bad CRC); anything else gets 0x92. While streaming it
+ * sends 0xB0 telegrams back to back, measuring the current log scan again
+ * and again, as the real scanner streams (--lms-rate continuous, default),
+ * or each log scan once at its log time (--lms-rate log; a scan due while
+ * the previous telegram is still on the line is skipped, as the real
+ * scanner skips scans the baud rate cannot carry; the robot tests use it
+ * to compare keyframes with the log). Bytes leave at the device's baud
  * rate; if the host side of the pty is set to another rate, the host gets
  * garbage and the device ignores what it receives, as on a real line.
  *
  * Pioneer: answers SYNC0/1/2 (name, class "Pioneer", subclass "p3at-sh"),
- * OPEN/CLOSE, ENABLE, VEL, RVEL, VEL2, SETO, STOP, E_STOP and PULSE; after
- * OPEN it sends a standard SIP every 100 ms with the log's odometry (mm,
- * 2 pi/4096 heading units, 15-bit wrapping positions). The log is the
+ * OPEN/CLOSE, ENABLE, VEL, RVEL, VEL2, SETV, SETRV, SETA, SETRA, SETO,
+ * STOP, E_STOP, PULSE and CONFIG (the 0x20 configuration packet); the
+ * motors follow VEL/RVEL within the SETV/SETRV limits at the SETA/SETRA
+ * rates. After OPEN it sends an ARCOS-size SIP every 100 ms (standard
+ * fields, sonar count 0, then analog/digital I/O, battery, charge state,
+ * rotation speed, fault flags) with the log's odometry (mm, 2 pi/4096
+ * heading units, 15-bit wrapping positions). The log is the
  * joystick: the robot moves along it while the motors are enabled, the
  * watchdog (2 s without a client packet) has not stopped it and no VEL/RVEL
  * command overrides it; a non-zero VEL/RVEL/VEL2 drives the odometry
- * instead (the laser keeps showing the log's scans), a zero one hands the
- * motion back to the log. Playback starts when the motors are enabled and
- * the laser streams (--start-now: at once).
+ * instead (the laser keeps showing the log's scans), and once the robot has
+ * stopped after a zero one, the motion goes back to the log. Playback starts
+ * when the motors are enabled and the laser streams (--start-now: at once).
+ * Where each reply comes from: docs/protocols.md.
  *
  * Options:
  *   --speed X            playback speed (default 1)
  *   --skip N, --scans N  play from laser scan N, at most N scans
- *   --lms-rate log|continuous
+ *   --lms-rate continuous|log (default continuous)
+ *   --lms-config-delay S the EEPROM time of a configuration write (default 1)
  *   --linger S           seconds to stay up after the last scan (default 2)
  *   --link-dir DIR       stable symbolic links DIR/lms, DIR/pioneer
  *   --capture-lms FILE   every byte the LMS sends (for fgslam-lms200 decode)
@@ -1039,7 +1051,8 @@ static void pio_send_config(pio_dev *d)
 /* ---- main -------------------------------------------------------------------------- */
 static void usage(void)
 {
-    fprintf(stderr, "usage: fgslam-sim LOG [--speed X] [--skip N] [--scans N] [--lms-rate log|continuous]\n"
+    fprintf(stderr, "usage: fgslam-sim LOG [--speed X] [--skip N] [--scans N] [--lms-rate continuous|log]\n"
+                    "       [--lms-config-delay S]\n"
                     "       [--linger S] [--link-dir DIR] [--capture-lms FILE] [--clock FILE] [--scan-log FILE]\n"
                     "       [--start-now] [--odom-lines] [--verbose]\n"
                     "       [--no-baud-check] [--fault-device lms|pioneer|both] [--corrupt-rate P]\n"
