@@ -27,6 +27,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <ftw.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -49,6 +50,61 @@ typedef struct proc {
     char dir[256];
 } proc;
 
+/* Children still running when a test fails: its teardown ends them. */
+static pid_t children[8];
+
+static void child_add(pid_t pid)
+{
+    size_t i;
+    for (i = 0; i < sizeof children / sizeof children[0]; i++) {
+        if (children[i] == 0) {
+            children[i] = pid;
+            return;
+        }
+    }
+}
+
+static void child_done(pid_t pid)
+{
+    size_t i;
+    for (i = 0; i < sizeof children / sizeof children[0]; i++) {
+        if (children[i] == pid) {
+            children[i] = 0;
+        }
+    }
+}
+
+/* The test's temporary directories: removed by the teardown. */
+static char dirs[4][256];
+
+static int rm_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw)
+{
+    (void)st;
+    (void)flag;
+    (void)ftw;
+    return remove(path);
+}
+
+static int end_children(void **state)
+{
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof children / sizeof children[0]; i++) {
+        if (children[i] > 0) {
+            kill(children[i], SIGKILL);
+            waitpid(children[i], NULL, 0);
+            children[i] = 0;
+        }
+    }
+    for (i = 0; i < sizeof dirs / sizeof dirs[0]; i++) {
+        if (dirs[i][0] != '\0') {
+            nftw(dirs[i], rm_entry, 8, FTW_DEPTH | FTW_PHYS);
+            dirs[i][0] = '\0';
+        }
+    }
+    return 0;
+}
+
 static const char *bin_dir(void)
 {
     const char *b = getenv("FGS_BIN_DIR");
@@ -58,8 +114,15 @@ static const char *bin_dir(void)
 static void make_dir(proc *p)
 {
     const char *tmp = getenv("TMPDIR");
+    size_t i;
     snprintf(p->dir, sizeof p->dir, "%s/fgs_drivers.XXXXXX", tmp != NULL ? tmp : "/tmp");
     assert_non_null(mkdtemp(p->dir));
+    for (i = 0; i < sizeof dirs / sizeof dirs[0]; i++) {
+        if (dirs[i][0] == '\0') {
+            snprintf(dirs[i], sizeof dirs[i], "%s", p->dir);
+            break;
+        }
+    }
 }
 
 /* Starts BIN_DIR/name with args (NULL-terminated), stdout and stderr to p->dir/name.out/.err. */
@@ -93,6 +156,7 @@ static void spawn(proc *p, const char *name, const char *const *args)
         execv(path, (char *const *)argv);
         _exit(127);
     }
+    child_add(p->pid);
 }
 
 static int stop(proc *p)
@@ -101,6 +165,7 @@ static int stop(proc *p)
     if (p->pid > 0) {
         kill(p->pid, SIGINT);
         waitpid(p->pid, &status, 0);
+        child_done(p->pid);
         p->pid = 0;
     }
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -717,11 +782,11 @@ static void test_robot_connects_to_an_amrisim_like_pioneer(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_sicktoolbox_initialize_and_scans_at_38400),
-        cmocka_unit_test(test_sicktoolbox_baud_detection),
-        cmocka_unit_test(test_lms_streams_continuously),
-        cmocka_unit_test(test_aria_blocking_connect_drive_disconnect),
-        cmocka_unit_test(test_robot_connects_to_an_amrisim_like_pioneer),
+        cmocka_unit_test_teardown(test_sicktoolbox_initialize_and_scans_at_38400, end_children),
+        cmocka_unit_test_teardown(test_sicktoolbox_baud_detection, end_children),
+        cmocka_unit_test_teardown(test_lms_streams_continuously, end_children),
+        cmocka_unit_test_teardown(test_aria_blocking_connect_drive_disconnect, end_children),
+        cmocka_unit_test_teardown(test_robot_connects_to_an_amrisim_like_pioneer, end_children),
     };
     signal(SIGPIPE, SIG_IGN);
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -444,12 +444,12 @@ int main(int argc, char **argv)
             "fgslam-robot: %.1f s, %lu loop iterations; laser: %lu scans, %lu undecodable, parser: %u bytes, "
             "%u dropped, %u bad CRC, %u bad length; %lu handshakes, %lu silences, %lu reconnects, %lu configuration writes\n",
             now - t_start, iterations, lms.scans, lms.decode_errors, lms.total.bytes, lms.total.dropped,
-            lms.total.bad_crc, lms.total.bad_length, lms.handshakes, lms.silences, lms.reconnects, lms.config_writes);
+            lms.total.bad_crc, lms.total.bad_length, lms.handshakes, lms.silences, lms.link.reconnects, lms.config_writes);
     fprintf(stderr,
             "fgslam-robot: pioneer: %lu SIPs, parser: %u bytes, %u dropped, %u bad checksum; %lu handshakes, "
             "%lu silences, %lu reconnects, %lu CLOSEs before a handshake; worst gap between packets to it %.0f ms (watchdog %d ms)\n",
             pio.sips, pio.total.bytes, pio.total.dropped, pio.total.bad_checksum, pio.handshakes, pio.silences,
-            pio.reconnects, pio.closes, pio.worst_tx_gap * 1e3, (int)pio.params.watchdog_ms);
+            pio.link.reconnects, pio.closes, pio.worst_tx_gap * 1e3, (int)pio.params.watchdog_ms);
     fprintf(stderr,
             "fgslam-robot: %lu scans without odometry; %lu keyframes (%lu rejected), SLAM update mean %.1f ms worst %.1f ms; worst loop "
             "iteration %.1f ms (with a keyframe %.1f ms); map saves %lu, worst %.1f ms\n",

@@ -1,7 +1,6 @@
 /* fgslam-robot's LMS200 client: see robot_lms.h. */
 #include "robot_lms.h"
 
-#include <math.h>
 #include <string.h>
 
 #include "clock.h"
@@ -35,31 +34,27 @@ void fgs_rlms_init(fgs_rlms *c, const fgs_rcfg *cfg, fgs_rlms_scan_fn on_scan, v
     c->cfg = cfg;
     c->on_scan = on_scan;
     c->ctx = ctx;
-    fgs_serial_init(&c->port);
+    fgs_rport_init(&c->link, "laser", cfg->backoff_min);
     fgs_lms_parser_init(&c->parser, FGS_LMS_FROM_DEVICE);
     fgs_lms_setup_default(&c->setup);
     c->st = FGS_RLMS_CLOSED;
-    c->backoff = cfg->backoff_min;
 }
 
-int fgs_rlms_fd(const fgs_rlms *c) { return fgs_serial_fd(&c->port); }
+int fgs_rlms_fd(const fgs_rlms *c) { return fgs_serial_fd(&c->link.port); }
 
 /* Closes the port; the next open is due after the backoff, which doubles. */
 static void reopen_later(fgs_rlms *c, double now)
 {
-    fgs_serial_close(&c->port);
+    fgs_rport_fail(&c->link, now, c->cfg->backoff_max);
     c->st = FGS_RLMS_CLOSED;
-    c->next_open = now + c->backoff;
-    c->backoff = fmin(c->backoff * 2, c->cfg->backoff_max);
-    c->reconnects++;
 }
 
 static bool send_tx(fgs_rlms *c, const uint8_t *tx, size_t n)
 {
     size_t sent;
-    fgs_result r = fgs_serial_write(&c->port, tx, n, 50, &sent);
+    fgs_result r = fgs_serial_write(&c->link.port, tx, n, 50, &sent);
     if (r == FGS_ERR_IO) {
-        fgs_clock_log("laser: %s", fgs_serial_error(&c->port));
+        fgs_clock_log("laser: %s", fgs_serial_error(&c->link.port));
         reopen_later(c, fgs_clock_mono_s());
         return false;
     }
@@ -77,8 +72,8 @@ static void request(fgs_rlms *c, double now)
     uint8_t mode;
     switch (c->st) {
     case FGS_RLMS_PROBE:
-        fgs_serial_set_baud(&c->port, c->probe_bauds[c->probe_idx]);
-        fgs_serial_flush_input(&c->port);
+        fgs_serial_set_baud(&c->link.port, c->probe_bauds[c->probe_idx]);
+        fgs_serial_flush_input(&c->link.port);
         fgs_lms_parser_reset(&c->parser);
         r = fgs_lms_req_mode(FGS_LMS_ADDR, FGS_LMS_MODE_REQUEST, tx, sizeof tx, &n);
         /* at the wrong rate nothing comes; at 9600 a scan (0.76 s) may be on the line first */
@@ -121,8 +116,8 @@ static void enter(fgs_rlms *c, fgs_rlms_state st, double now)
     c->tries = 0;
     if (st == FGS_RLMS_STREAMING) {
         c->last_scan = now;
-        c->backoff = c->cfg->backoff_min;
-        fgs_clock_log("laser streaming at %u baud, %u deg / %.2f deg, %s", (unsigned)c->port.baud, c->setup.angle_deg,
+        fgs_rport_connected(&c->link, c->cfg->backoff_min);
+        fgs_clock_log("laser streaming at %u baud, %u deg / %.2f deg, %s", (unsigned)c->link.port.baud, c->setup.angle_deg,
                       c->setup.res_cdeg / 100.0, c->dev_cfg[FGS_LMS_CFG_UNITS] == FGS_LMS_UNITS_MM ? "mm" : "cm");
         return;
     }
@@ -160,7 +155,7 @@ static void step_failed(fgs_rlms *c, double now, bool nak)
                 /* no answer at any rate: the adapter may be wedged, so the
                  * port is reopened, with backoff */
                 fgs_clock_log("laser: no answer at any baud rate, reopening %s in %.2f s", c->cfg->lms_port,
-                              c->backoff);
+                              c->link.backoff);
                 reopen_later(c, now);
                 return;
             }
@@ -194,7 +189,7 @@ static void telegram(fgs_rlms *c, const fgs_lms_telegram *t, double now)
     case FGS_RLMS_PROBE:
         if (t->cmd == FGS_LMS_REPLY_MODE) {
             /* it answered at this rate: that is the device's current baud */
-            enter(c, c->port.baud != cfg->lms_baud ? FGS_RLMS_SET_BAUD : FGS_RLMS_VARIANT, now);
+            enter(c, c->link.port.baud != cfg->lms_baud ? FGS_RLMS_SET_BAUD : FGS_RLMS_VARIANT, now);
         }
         return;
     case FGS_RLMS_SET_BAUD:
@@ -261,7 +256,7 @@ static void telegram(fgs_rlms *c, const fgs_lms_telegram *t, double now)
         if (t->cmd == FGS_LMS_REPLY_VALUES) {
             /* the scan was taken about when its first byte left the device */
             double t_scan =
-                now - (double)(t->len + FGS_LMS_HEADER_BYTES + FGS_LMS_CRC_BYTES) * 10.0 / (double)c->port.baud;
+                now - (double)(t->len + FGS_LMS_HEADER_BYTES + FGS_LMS_CRC_BYTES) * 10.0 / (double)c->link.port.baud;
             if (fgs_lms_decode_values(t, &c->setup, &c->scan, NULL) != FGS_OK) {
                 c->decode_errors++;
                 return;
@@ -282,31 +277,19 @@ void fgs_rlms_poll(fgs_rlms *c, double now, bool readable)
     fgs_result r;
     const fgs_rcfg *cfg = c->cfg;
     if (c->st == FGS_RLMS_CLOSED) {
-        if (now >= c->next_open) {
-            if (fgs_serial_open(&c->port, cfg->lms_port, cfg->lms_baud) == FGS_OK) {
-                fgs_clock_log("laser port %s open (%s)", cfg->lms_port, fgs_serial_backend_name(&c->port));
-                stats_fold(c);
-                fgs_lms_parser_init(&c->parser, FGS_LMS_FROM_DEVICE);
-                start_handshake(c, now);
-            } else {
-                if (cfg->verbose || c->backoff <= cfg->backoff_min || c->backoff >= cfg->backoff_max) {
-                    fgs_clock_log("laser: %s (next try in %.2f s)", fgs_serial_error(&c->port), c->backoff);
-                }
-                c->next_open = now + c->backoff;
-                c->backoff = fmin(c->backoff * 2, cfg->backoff_max);
-            }
+        if (fgs_rport_open_due(&c->link, cfg->lms_port, cfg->lms_baud, now, cfg)) {
+            stats_fold(c);
+            fgs_lms_parser_init(&c->parser, FGS_LMS_FROM_DEVICE);
+            start_handshake(c, now);
         }
         return;
     }
     while (readable) {
         size_t off = 0;
-        r = fgs_serial_read(&c->port, buf, sizeof buf, 0, &got);
+        r = fgs_serial_read(&c->link.port, buf, sizeof buf, 0, &got);
         if (r == FGS_ERR_IO) {
-            fgs_clock_log("laser: %s", fgs_serial_error(&c->port));
-            fgs_serial_close(&c->port);
-            c->st = FGS_RLMS_CLOSED;
-            c->next_open = now + c->backoff;
-            c->reconnects++;
+            fgs_clock_log("laser: %s", fgs_serial_error(&c->link.port));
+            reopen_later(c, now);
             return;
         }
         if (r != FGS_OK) {
@@ -336,8 +319,8 @@ void fgs_rlms_poll(fgs_rlms *c, double now, bool readable)
     }
     if (c->st == FGS_RLMS_BAUD_SWITCH) {
         if (now >= c->deadline) {
-            fgs_serial_set_baud(&c->port, cfg->lms_baud);
-            fgs_serial_flush_input(&c->port);
+            fgs_serial_set_baud(&c->link.port, cfg->lms_baud);
+            fgs_serial_flush_input(&c->link.port);
             fgs_lms_parser_reset(&c->parser);
             enter(c, FGS_RLMS_VARIANT, now);
         }
@@ -364,7 +347,7 @@ void fgs_rlms_stop(fgs_rlms *c)
 
 void fgs_rlms_close(fgs_rlms *c)
 {
-    fgs_serial_close(&c->port);
+    fgs_serial_close(&c->link.port);
     c->st = FGS_RLMS_CLOSED;
     stats_fold(c);
 }

@@ -33,8 +33,8 @@
 #include <stdbool.h>
 
 #include "fgslam/lms200.h"
-#include "fgslam/serial.h"
 #include "robot_cfg.h"
+#include "robot_port.h"
 
 typedef enum fgs_rlms_state {
     FGS_RLMS_CLOSED,
@@ -55,10 +55,10 @@ typedef struct fgs_rlms {
     const fgs_rcfg *cfg;
     fgs_rlms_scan_fn on_scan;
     void *ctx;
-    fgs_serial port;
+    fgs_rport link;   /* the port, reopened with backoff */
     fgs_lms_parser parser;
     fgs_rlms_state st;
-    double deadline, next_open, backoff, last_scan; /* monotonic s */
+    double deadline, last_scan; /* monotonic s */
     int tries;
     unsigned probe_idx, nprobe;
     uint32_t probe_bauds[5];
@@ -66,7 +66,7 @@ typedef struct fgs_rlms {
     fgs_lms_setup setup;
     fgs_scan scan;
     fgs_lms_parser_stats total; /* parser counts of closed sessions */
-    unsigned long scans, decode_errors, reconnects, handshakes, silences, config_writes;
+    unsigned long scans, decode_errors, handshakes, silences, config_writes;
 } fgs_rlms;
 
 /* Starts closed; the first poll opens the port. All pointers must not be NULL

@@ -1,7 +1,6 @@
 /* fgslam-robot's Pioneer client: see robot_p2os.h. */
 #include "robot_p2os.h"
 
-#include <math.h>
 #include <string.h>
 
 #include "clock.h"
@@ -27,31 +26,27 @@ void fgs_rpio_init(fgs_rpio *c, const fgs_rcfg *cfg, fgs_rpio_sip_fn on_sip, voi
     c->cfg = cfg;
     c->on_sip = on_sip;
     c->ctx = ctx;
-    fgs_serial_init(&c->port);
+    fgs_rport_init(&c->link, "pioneer", cfg->backoff_min);
     fgs_p2os_parser_init(&c->parser);
     c->st = FGS_RPIO_CLOSED;
-    c->backoff = cfg->backoff_min;
     fgs_p2os_params_p3at(&c->params);
     fgs_p2os_odometry_init(&c->odo, &c->params);
 }
 
-int fgs_rpio_fd(const fgs_rpio *c) { return fgs_serial_fd(&c->port); }
+int fgs_rpio_fd(const fgs_rpio *c) { return fgs_serial_fd(&c->link.port); }
 
 static void reopen_later(fgs_rpio *c, double now)
 {
-    fgs_serial_close(&c->port);
+    fgs_rport_fail(&c->link, now, c->cfg->backoff_max);
     c->st = FGS_RPIO_CLOSED;
-    c->next_open = now + c->backoff;
-    c->backoff = fmin(c->backoff * 2, c->cfg->backoff_max);
-    c->reconnects++;
 }
 
 static bool send_buf(fgs_rpio *c, const uint8_t *tx, size_t n, double now)
 {
     size_t sent;
-    fgs_result r = fgs_serial_write(&c->port, tx, n, 50, &sent);
+    fgs_result r = fgs_serial_write(&c->link.port, tx, n, 50, &sent);
     if (r == FGS_ERR_IO) {
-        fgs_clock_log("pioneer: %s", fgs_serial_error(&c->port));
+        fgs_clock_log("pioneer: %s", fgs_serial_error(&c->link.port));
         reopen_later(c, now);
         return false;
     }
@@ -96,7 +91,7 @@ static void start_handshake(fgs_rpio *c, double now)
     c->handshakes++;
     if (++c->failed_handshakes > 3) {
         fgs_clock_log("pioneer: no answer to the handshake, reopening %s in %.2f s", c->cfg->pioneer_port,
-                      c->backoff);
+                      c->link.backoff);
         c->failed_handshakes = 0;
         reopen_later(c, now);
         return;
@@ -125,7 +120,7 @@ static void connected(fgs_rpio *c, double now)
     c->failed_handshakes = 0;
     c->last_sip = now;
     c->connected_at = now;
-    c->backoff = c->cfg->backoff_min;
+    fgs_rport_connected(&c->link, c->cfg->backoff_min);
     cmd(c, FGS_P2OS_OPEN, false, 0, now);
     if (c->st == FGS_RPIO_CONNECTED && c->cfg->enable_motors) {
         cmd(c, FGS_P2OS_ENABLE, true, 1, now);
@@ -143,10 +138,10 @@ static void packet(fgs_rpio *c, const fgs_p2os_packet *pk, double now)
             return;
         }
         if (is_sip) {
+            /* an old session is open; while CLOSING they may still come
+             * (and if the CLOSE was lost, the next handshake closes again) */
             if (c->st != FGS_RPIO_CLOSING) {
                 close_stale(c, now, "SIPs during the handshake");
-            } else {
-                c->deadline = now + CLOSE_DRAIN_S; /* still coming: wait on */
             }
             return;
         }
@@ -162,7 +157,7 @@ static void packet(fgs_rpio *c, const fgs_p2os_packet *pk, double now)
     }
     c->sips++;
     c->last_sip = now;
-    c->on_sip(c->ctx, &o, now - (double)(pk->len + 5) * 10.0 / (double)c->port.baud);
+    c->on_sip(c->ctx, &o, now - (double)(pk->len + 5) * 10.0 / (double)c->link.port.baud);
 }
 
 void fgs_rpio_poll(fgs_rpio *c, double now, bool readable)
@@ -172,28 +167,19 @@ void fgs_rpio_poll(fgs_rpio *c, double now, bool readable)
     fgs_result r;
     const fgs_rcfg *cfg = c->cfg;
     if (c->st == FGS_RPIO_CLOSED) {
-        if (now >= c->next_open) {
-            if (fgs_serial_open(&c->port, cfg->pioneer_port, cfg->pioneer_baud) == FGS_OK) {
-                fgs_clock_log("pioneer port %s open (%s)", cfg->pioneer_port, fgs_serial_backend_name(&c->port));
-                stats_fold(c);
-                fgs_p2os_parser_init(&c->parser);
-                c->st = FGS_RPIO_SYNC0;
-                start_handshake(c, now);
-            } else {
-                if (cfg->verbose || c->backoff <= cfg->backoff_min || c->backoff >= cfg->backoff_max) {
-                    fgs_clock_log("pioneer: %s (next try in %.2f s)", fgs_serial_error(&c->port), c->backoff);
-                }
-                c->next_open = now + c->backoff;
-                c->backoff = fmin(c->backoff * 2, cfg->backoff_max);
-            }
+        if (fgs_rport_open_due(&c->link, cfg->pioneer_port, cfg->pioneer_baud, now, cfg)) {
+            stats_fold(c);
+            fgs_p2os_parser_init(&c->parser);
+            c->st = FGS_RPIO_SYNC0;
+            start_handshake(c, now);
         }
         return;
     }
     while (readable) {
         size_t off = 0;
-        r = fgs_serial_read(&c->port, buf, sizeof buf, 0, &got);
+        r = fgs_serial_read(&c->link.port, buf, sizeof buf, 0, &got);
         if (r == FGS_ERR_IO) {
-            fgs_clock_log("pioneer: %s", fgs_serial_error(&c->port));
+            fgs_clock_log("pioneer: %s", fgs_serial_error(&c->link.port));
             reopen_later(c, now);
             return;
         }
@@ -251,7 +237,7 @@ void fgs_rpio_shutdown(fgs_rpio *c, double now)
 
 void fgs_rpio_close(fgs_rpio *c)
 {
-    fgs_serial_close(&c->port);
+    fgs_serial_close(&c->link.port);
     c->st = FGS_RPIO_CLOSED;
     stats_fold(c);
 }

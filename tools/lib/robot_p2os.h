@@ -30,8 +30,8 @@
 #include <stdbool.h>
 
 #include "fgslam/p2os.h"
-#include "fgslam/serial.h"
 #include "robot_cfg.h"
+#include "robot_port.h"
 
 typedef enum fgs_rpio_state {
     FGS_RPIO_CLOSED,
@@ -48,10 +48,10 @@ typedef struct fgs_rpio {
     const fgs_rcfg *cfg;
     fgs_rpio_sip_fn on_sip;
     void *ctx;
-    fgs_serial port;
+    fgs_rport link;   /* the port, reopened with backoff */
     fgs_p2os_parser parser;
     fgs_rpio_state st;
-    double deadline, next_open, backoff, last_tx, last_sip, connected_at; /* monotonic s */
+    double deadline, last_tx, last_sip, connected_at; /* monotonic s */
     int tries;
     int failed_handshakes; /* since the last connection */
     fgs_p2os_params params;
@@ -59,7 +59,7 @@ typedef struct fgs_rpio {
     fgs_p2os_robot_id id;
     double worst_tx_gap;   /* s, while connected */
     fgs_p2os_parser_stats total; /* parser counts of closed sessions */
-    unsigned long sips, reconnects, handshakes, silences, closes;
+    unsigned long sips, handshakes, silences, closes;
 } fgs_rpio;
 
 /* Starts closed; the first poll opens the port. Pointers must not be NULL
