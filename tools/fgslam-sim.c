@@ -203,6 +203,17 @@ static bool load_log(const char *path, long skip, long max_scans, bool odom_line
     return true;
 }
 
+static void free_log(logdata *L)
+{
+    size_t i;
+    for (i = 0; i < L->nscans; i++) {
+        free(L->scans[i].mm);
+    }
+    free(L->scans);
+    free(L->odo);
+    memset(L, 0, sizeof *L);
+}
+
 static double wrap_pi(double a)
 {
     a = fmod(a + M_PI, TWO_PI);
@@ -1494,5 +1505,6 @@ int main(int argc, char **argv)
         unlink(lms.end.link);
         unlink(pio.end.link);
     }
+    free_log(&L);
     return 0;
 }
