@@ -115,6 +115,7 @@ static void make_dir(proc *p)
 {
     const char *tmp = getenv("TMPDIR");
     size_t i;
+    memset(p, 0, sizeof *p);
     snprintf(p->dir, sizeof p->dir, "%s/fgs_drivers.XXXXXX", tmp != NULL ? tmp : "/tmp");
     assert_non_null(mkdtemp(p->dir));
     for (i = 0; i < sizeof dirs / sizeof dirs[0]; i++) {
@@ -351,7 +352,7 @@ static void sicktoolbox_initialize(lms_host *h)
 
 static void test_sicktoolbox_initialize_and_scans_at_38400(void **state)
 {
-    proc sim;
+    proc sim = {0, ""};
     lms_host h;
     uint8_t cfg[FGS_LMS_CONFIG_BYTES], variant[4] = {0xB4, 0x00, 0x64, 0x00}; /* 180 deg, 1 deg */
     uint8_t install[1 + FGS_LMS_PASSWORD_BYTES];
@@ -405,7 +406,7 @@ static void test_sicktoolbox_initialize_and_scans_at_38400(void **state)
  * the wrong rate), then _testSickBaud probes with 0x32 at each rate. */
 static void test_sicktoolbox_baud_detection(void **state)
 {
-    proc sim;
+    proc sim = {0, ""};
     lms_host h;
     uint8_t mode = FGS_LMS_MODE_BAUD_38400;
     (void)state;
@@ -432,7 +433,7 @@ static void test_sicktoolbox_baud_detection(void **state)
  * 0.19 s, so 2 s carry at least 8, whether or not the log plays. */
 static void test_lms_streams_continuously(void **state)
 {
-    proc sim;
+    proc sim = {0, ""};
     lms_host h;
     double t0;
     int n = 0;
@@ -509,7 +510,7 @@ static size_t skip_str(const uint8_t *p, size_t n, size_t at)
 
 static void test_aria_blocking_connect_drive_disconnect(void **state)
 {
-    proc sim;
+    proc sim = {0, ""};
     pio_host h;
     fgs_p2os_robot_id id;
     fgs_p2os_packet pk;
@@ -723,7 +724,7 @@ static void fake_serve(fake_pioneer *f, double seconds)
 
 static void test_robot_connects_to_an_amrisim_like_pioneer(void **state)
 {
-    proc robot;
+    proc robot = {0, ""};
     fake_pioneer f;
     char out_dir[300];
     const char *name;

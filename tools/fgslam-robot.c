@@ -1,7 +1,7 @@
 /*
  * fgslam-robot: the on-board main loop: SICK LMS200 + Pioneer -> fgs_slam.
  *
- *   fgslam-robot [-c FILE] [--KEY VALUE ...]
+ *   fgslam-robot [-c|--config FILE] [--KEY VALUE ...]
  *
  * One thread, one loop, no allocation after start-up (libserialport itself
  * allocates when a port is (re)opened): poll both serial ports, let the
@@ -281,7 +281,7 @@ static fgs_rpio pio;
 /* ---- main ---------------------------------------------------------------------------------- */
 static void usage(void)
 {
-    fprintf(stderr, "usage: fgslam-robot [-c FILE] [--KEY VALUE ...]   (keys: tools/lib/robot_cfg.h)\n");
+    fprintf(stderr, "usage: fgslam-robot [-c|--config FILE] [--KEY VALUE ...]   (keys: tools/lib/robot_cfg.h)\n");
 }
 
 int main(int argc, char **argv)
@@ -297,7 +297,7 @@ int main(int argc, char **argv)
     fgs_clock_log_start("fgslam-robot");
     fgs_rcfg_default(&cfg);
     for (i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "-c") == 0 && i + 1 < argc) {
+        if ((strcmp(argv[i], "-c") == 0 || strcmp(argv[i], "--config") == 0) && i + 1 < argc) {
             if (fgs_rcfg_file(&cfg, argv[++i], err, sizeof err) != FGS_OK) {
                 fprintf(stderr, "fgslam-robot: %s\n", err);
                 return 1;
