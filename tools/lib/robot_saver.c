@@ -90,7 +90,7 @@ void fgs_rsave_all(fgs_rsave *s, const fgs_slam *slam, uint32_t seq, const char 
     char head[64], yaml[512];
     size_t w, h, n = 0;
     int hl, yl;
-    uint16_t k, count;
+    uint32_t k, count;
     double t0 = fgs_clock_mono_s(), dt, res = FGS_TO_DOUBLE(g->resolution_m);
     if (fgs_export_crop(g, 10, &box) != FGS_OK) {
         return;
