@@ -136,7 +136,7 @@ void fgs_rsave_all(fgs_rsave *s, const fgs_slam *slam, uint32_t seq, const char 
         s->worst_s = dt;
     }
     if (s->verbose) {
-        fgs_clock_log("map saved (%s): %lu x %lu px, %u keyframes, %.1f ms", why, (unsigned long)w, (unsigned long)h, count,
+        fgs_clock_log("map saved (%s): %lu x %lu px, %lu keyframes, %.1f ms", why, (unsigned long)w, (unsigned long)h, (unsigned long)count,
                dt * 1e3);
     }
 }
