@@ -11,7 +11,8 @@
  *   - fgslam-robot's handshake against a Pioneer emulator that takes a
  *     stray CLOSE for an out-of-sequence SYNC2 and ends the session on the
  *     next CLOSE (as AMRISim does): SYNC0 first, connected in under 1 s,
- *     the clean shutdown (VEL 0, RVEL 0, ENABLE 0, CLOSE).
+ *     the clean shutdown (VEL 0, RVEL 0, ENABLE 0, CLOSE); and its LMS
+ *     set-up against a configuration write slower than 3 s.
  * The programs run from $FGS_BIN_DIR (default build/bin), the log is
  * data/aces-corrected.log.gz; each test has its own temporary directory.
  */
@@ -780,6 +781,49 @@ static void test_robot_connects_to_an_amrisim_like_pioneer(void **state)
     close(f.master);
 }
 
+/* fgslam-robot setting mm on an LMS whose EEPROM write takes 4 s (more than
+ * the 3 s it used to wait): the write is sent once, the device is never
+ * talked to while it writes, the stream comes in mm. */
+static void test_robot_waits_for_a_slow_configuration_write(void **state)
+{
+    proc sim = {0, ""};
+    proc robot = {0, ""};
+    char lms[300], pioneer[300], out[300];
+    static const char *const sim_args[] = {"--lms-config-delay", "4", NULL};
+    const char *args[20];
+    (void)state;
+    start_sim(&sim, sim_args);
+    snprintf(lms, sizeof lms, "%s/lms", sim.dir);
+    snprintf(pioneer, sizeof pioneer, "%s/pioneer", sim.dir);
+    make_dir(&robot);
+    snprintf(out, sizeof out, "%s/out", robot.dir);
+    args[0] = "--lms-port";
+    args[1] = lms;
+    args[2] = "--pioneer-port";
+    args[3] = pioneer;
+    args[4] = "--out";
+    args[5] = out;
+    args[6] = "--map-cells";
+    args[7] = "64";
+    args[8] = "--lms-units";
+    args[9] = "mm";
+    args[10] = "--max-run";
+    args[11] = "12";
+    args[12] = NULL;
+    spawn(&robot, "fgslam-robot", args);
+    {
+        int status = 0;
+        waitpid(robot.pid, &status, 0);
+        child_done(robot.pid);
+        robot.pid = 0;
+        assert_true(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    }
+    assert_int_equal(stop(&sim), 0);
+    assert_true(file_has(&sim, "fgslam-sim.err", " 0 telegrams during configuration writes"));
+    assert_true(file_has(&robot, "fgslam-robot.err", "laser streaming at 38400 baud, 180 deg / 0.50 deg, mm"));
+    assert_true(file_has(&robot, "fgslam-robot.err", " 1 configuration writes"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -788,6 +832,7 @@ int main(void)
         cmocka_unit_test_teardown(test_lms_streams_continuously, end_children),
         cmocka_unit_test_teardown(test_aria_blocking_connect_drive_disconnect, end_children),
         cmocka_unit_test_teardown(test_robot_connects_to_an_amrisim_like_pioneer, end_children),
+        cmocka_unit_test_teardown(test_robot_waits_for_a_slow_configuration_write, end_children),
     };
     signal(SIGPIPE, SIG_IGN);
     return cmocka_run_group_tests(tests, NULL, NULL);
