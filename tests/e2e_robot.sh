@@ -157,7 +157,7 @@ check grep -q "handshaking again\|port .* open" "$WORK/faults/robot.err"
 check test "$(grep -c 'port .* open' "$WORK/faults/robot.err")" -ge 4
 check compare faults "$FTOL_M" "$FTOL_DEG" 0.6
 
-# ---- 3: default keyframe rule (1 m / 20 deg): fewer keyframes, same map ----
+# ---- 3: the library's keyframe rule (0.5 m / 15 deg): fewer keyframes, same map ----
 echo "e2e: case keyframes"
 check run_case keyframes "" ""
 check compare keyframes "$TOL_M" "$TOL_DEG" 0.2

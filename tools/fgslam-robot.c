@@ -7,9 +7,10 @@
  * allocates when a port is (re)opened): poll both serial ports, let the
  * laser client (tools/lib/robot_lms.h) and the Pioneer client
  * (tools/lib/robot_p2os.h) read and keep their devices set up, pair each
- * scan with the odometry interpolated at its time, and register a keyframe
- * when the robot has moved kf_distance_m or turned kf_angle_deg since the
- * last one (0 and 0: every scan). The map (PGM + YAML), the keyframe
+ * scan with the odometry interpolated at its time, and register every scan;
+ * the library keeps a keyframe when the robot has moved kf_distance or
+ * turned kf_angle since the last one (its keyframe_m / keyframe_rad; 0 and
+ * 0: every scan). The map (PGM + YAML), the keyframe
  * trajectory (TUM) and a map snapshot (map.fgsmap) are saved every
  * save_every keyframes and at exit (tools/lib/robot_saver.h). Everything
  * received is written as a CARMEN log (OUT/robot.log, flushed per scan)
@@ -137,9 +138,7 @@ static fgs_scan pending_scan; /* a scan waiting for a SIP newer than itself */
 static fgs_scan kf_scan;      /* the scan being registered */
 static bool have_pending;
 static double pending_t;
-static bool have_kf;
-static odo_sample last_kf_odom;
-static unsigned long keyframes_done, scans_rejected, scans_no_odometry;
+static unsigned long keyframes_done, scans_registered, scans_rejected, scans_no_odometry;
 static bool save_due;
 static double worst_update, sum_update;
 
@@ -173,7 +172,7 @@ static void carmen_flaser(const fgs_scan *s, const odo_sample *o, double t)
 static void process_scan(const fgs_scan *s, double t, bool extrapolate)
 {
     odo_sample o;
-    double dist, dth, t0, dt;
+    double t0, dt;
     fgs_pose odom, pose;
     fgs_result e;
     if (!odom_at(t, &o, extrapolate)) {
@@ -194,12 +193,8 @@ static void process_scan(const fgs_scan *s, double t, bool extrapolate)
         fgs_clock_log("scan at wall %.4f paired with odometry %.4f %.4f %.3f deg (newest SIP %.4f)", stamp_of(t), o.x, o.y,
                o.th * 180 / M_PI, ring_count ? stamp_of(ring_at(0)->t) : 0.0);
     }
-    dist = have_kf ? hypot(o.x - last_kf_odom.x, o.y - last_kf_odom.y) : 0;
-    dth = have_kf ? fabs(wrap_pi(o.th - last_kf_odom.th)) : 0;
-    if (have_kf && dist < cfg.kf_distance && dth < cfg.kf_angle_deg * M_PI / 180.0 &&
-        !(cfg.kf_distance == 0 && cfg.kf_angle_deg == 0)) {
-        return;
-    }
+    /* every scan is registered; the library decides which become keyframes
+     * (kf_distance, kf_angle: fgs_slam_config.keyframe_m / keyframe_rad) */
     odom.x = FGS_FROM_DOUBLE(o.x);
     odom.y = FGS_FROM_DOUBLE(o.y);
     odom.theta = FGS_FROM_DOUBLE(o.th);
@@ -219,8 +214,10 @@ static void process_scan(const fgs_scan *s, double t, bool extrapolate)
         fgs_clock_log("scan rejected by the SLAM: %s", fgs_strerror(e));
         return;
     }
-    have_kf = true;
-    last_kf_odom = o;
+    scans_registered++;
+    if (!fgs_slam_last_step(&slam)->keyframe) {
+        return;
+    }
     keyframes_done++;
     if (cfg.verbose) {
         fgs_clock_log("keyframe %lu at %.3f %.3f %.1f deg (odometry %.3f %.3f), %.1f ms", keyframes_done,
@@ -323,8 +320,14 @@ int main(int argc, char **argv)
     scfg.resolution_m = FGS_FROM_DOUBLE(cfg.resolution);
     scfg.seed = cfg.seed;
     scfg.odometry_only = cfg.odometry_only;
+    if (cfg.kf_distance >= 0) {
+        scfg.keyframe_m = FGS_FROM_DOUBLE(cfg.kf_distance);
+    }
+    if (cfg.kf_angle_deg >= 0) {
+        scfg.keyframe_rad = FGS_FROM_DOUBLE(cfg.kf_angle_deg * M_PI / 180.0);
+    }
     if (cfg.keyframes > 0) {
-        scfg.keyframes = (uint16_t)cfg.keyframes;
+        scfg.keyframes = (uint32_t)cfg.keyframes;
     }
     bytes = fgs_slam_bytes_needed(&scfg);
     slam_mem = bytes > 0 ? malloc(bytes) : NULL;
@@ -435,6 +438,14 @@ int main(int argc, char **argv)
         fgs_slam_finish(&slam); /* a correction under way: finish the map first */
         fgs_rsave_all(&saver, &slam, (uint32_t)keyframes_done, "exit");
     }
+    if (fgs_slam_map(&slam)->tiles_full > 0) {
+        fgs_clock_log("warning: the map's %lu tiles ran out: %lu cell writes dropped (map_cells, or more memory)",
+                      (unsigned long)fgs_slam_map(&slam)->tiles, (unsigned long)fgs_slam_map(&slam)->tiles_full);
+    }
+    if (slam.kf.thinned > 0 || slam.kf_refused > 0) {
+        fgs_clock_log("warning: keyframe store full (%lu): %lu covered keyframes thinned, %lu not stored (keyframes N)",
+                      (unsigned long)slam.kf.capacity, (unsigned long)slam.kf.thinned, (unsigned long)slam.kf_refused);
+    }
     fgs_rlms_close(&lms);
     fgs_rpio_close(&pio);
     if (carmen != NULL) {
@@ -451,9 +462,10 @@ int main(int argc, char **argv)
             pio.sips, pio.total.bytes, pio.total.dropped, pio.total.bad_checksum, pio.handshakes, pio.silences,
             pio.link.reconnects, pio.closes, pio.worst_tx_gap * 1e3, (int)pio.params.watchdog_ms);
     fprintf(stderr,
-            "fgslam-robot: %lu scans without odometry; %lu keyframes (%lu rejected), SLAM update mean %.1f ms worst %.1f ms; worst loop "
-            "iteration %.1f ms (with a keyframe %.1f ms); map saves %lu, worst %.1f ms\n",
-            scans_no_odometry, keyframes_done, scans_rejected, keyframes_done ? 1e3 * sum_update / (double)keyframes_done : 0.0,
+            "fgslam-robot: %lu scans without odometry; %lu registered, %lu keyframes (%lu rejected), SLAM update mean %.1f ms "
+            "worst %.1f ms; worst loop iteration %.1f ms (with a keyframe %.1f ms); map saves %lu, worst %.1f ms\n",
+            scans_no_odometry, scans_registered, keyframes_done, scans_rejected,
+            scans_registered ? 1e3 * sum_update / (double)scans_registered : 0.0,
             worst_update * 1e3, worst_iter * 1e3, worst_kf_iter * 1e3, saver.saves, saver.worst_s * 1e3);
     free(gray);
     free(slam_mem);

@@ -43,8 +43,8 @@ void fgs_rcfg_default(fgs_rcfg *c)
     c->pioneer_baud = 9600;
     c->map_cells = 2048;
     c->resolution = 0.05;
-    c->kf_distance = 1.0;
-    c->kf_angle_deg = 20.0;
+    c->kf_distance = -1.0; /* unset: the library's keyframe rule (fgs_slam_config_default) */
+    c->kf_angle_deg = -1.0;
     c->save_every = 10;
     snprintf(c->out, sizeof c->out, "robot-out");
     c->seed = 1;

@@ -17,9 +17,9 @@
  *   lms_baud_settle 0.25 (s after a baud switch)
  *   pioneer_port (/dev/ttyS1) pioneer_baud 9600
  *   map_cells 2048          resolution 0.05 (m)
- *   kf_distance 1.0 (m)     kf_angle 20 (deg)      save_every 10 (keyframes)
+ *   kf_distance, kf_angle (m, deg; unset: the library's 0.5 m / 15 deg)  save_every 10 (keyframes)
  *   out (robot-out)         surface (tile|carpet|0..1, unset: library default)
- *   seed 1                  odometry_only 0        keyframes 0 (ring: library default)
+ *   seed 1                  odometry_only 0        keyframes 0 (store capacity: library default)
  *   enable_motors 1         pulse 0.5 (s)          lms_silence 2.0 (s)
  *   pioneer_silence 1.0 (s) backoff_min 0.25 (s)   backoff_max 8.0 (s)
  *   max_run 0 (s, 0: until a signal)  verbose 0
@@ -55,7 +55,7 @@ typedef struct fgs_rcfg {
     uint32_t pioneer_baud;
     long map_cells;
     double resolution;                 /* m per cell */
-    double kf_distance, kf_angle_deg;  /* keyframe rule */
+    double kf_distance, kf_angle_deg;  /* the library's keyframe rule (< 0: its default) */
     long save_every;                   /* keyframes between map saves */
     char out[FGS_RCFG_PATH_CHARS];
     char fis[FGS_RCFG_PATH_CHARS];     /* Fuzzy Predictor model (FLL), "" = built-in */
