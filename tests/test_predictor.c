@@ -416,6 +416,250 @@ static void test_velocities_beyond_the_universe_are_clamped(void **state)
     assert_float_equal(RT(a), RT(b), EPS);
 }
 
+/* ---- the thesis' rule tables, cell by cell ------------------------------
+ * Tables 3.1-3.3 as ../shared/reference/thesis.txt prints them: per surface
+ * (slippery, rough) the nine cells in the thesis' column order L.L, L.M,
+ * L.H, M.L, ..., H.H (first input, second input). Tables 3.1 and 3.3: first
+ * traveled distance, then linear velocity; table 3.2: linear velocity, then
+ * angular velocity. Tables 3.4 and 3.5: distance L, M, H gives L, M, H.
+ * Written from the thesis text, not from src/predictor.c: a changed cell
+ * there fails here (the fuzzylite cross-check reads one exported file on
+ * both sides and cannot see it). */
+static const char *const thesis_drift[2][9] = {
+    { "M", "L", "L", "H", "H", "M", "VH", "VH", "H" },
+    { "L", "L", "VL", "H", "M", "L", "VH", "H", "H" },
+};
+static const char *const thesis_rot[2][9] = {
+    { "VL", "L", "M", "L", "M", "H", "L", "M", "VH" },
+    { "L", "M", "H", "M", "M", "VH", "M", "H", "VH" },
+};
+static const char *const thesis_trans[2][9] = {
+    { "VL", "L", "M", "L", "M", "M", "L", "H", "VH" },
+    { "L", "M", "M", "L", "M", "H", "M", "H", "VH" },
+};
+static const char *const thesis_vehicle[3] = { "L", "M", "H" };
+
+/* Label of the thesis -> index among labels (VL L M H VH, or L M H). */
+static int label_index(const char *label, int labels)
+{
+    static const char *const five[] = { "VL", "L", "M", "H", "VH" };
+    int i;
+    for (i = 0; i < 5; i++) {
+        if (strcmp(label, five[i]) == 0) return labels == 5 ? i : i - 1;
+    }
+    fail_msg("unknown label %s", label);
+    return -1;
+}
+
+static const char *const term_names5[] = { "very_low", "low", "medium", "high", "very_high" };
+static const char *const term_names3[] = { "low", "medium", "high" };
+
+static uint8_t var_of(const fgs_fuzzy *f, const char *name)
+{
+    uint8_t v;
+    assert_int_equal(fgs_fuzzy_find_var(f, name, &v), FGS_OK);
+    return v;
+}
+
+/* The engine's term index of label i of a variable with `labels` labels. */
+static int8_t term_of(const fgs_fuzzy *f, uint8_t var, int i, int labels)
+{
+    uint8_t t;
+    assert_true(i >= 0 && i < labels);
+    assert_int_equal(fgs_fuzzy_find_term(f, var, labels == 5 ? term_names5[i] : term_names3[i], &t), FGS_OK);
+    return (int8_t)t;
+}
+
+/* The thesis' rows are distance L, M, H; the five-label distance extends
+ * them (src/predictor.c, docs/predictor.md): VERY LOW is row L one label
+ * lower, VERY HIGH row H one label higher, clamped to the output's labels. */
+static int expected_label(const char *const row3[3], int d, int labels)
+{
+    int row = d == 0 ? 0 : (d == 4 ? 2 : d - 1), k = label_index(row3[row], labels);
+    if (d == 0 && k > 0) k--;
+    if (d == 4 && k + 1 < labels) k++;
+    return k;
+}
+
+/* What the model's rules say for output `out` under the given antecedents
+ * (-1: absent); exactly one rule may match. */
+static int8_t rule_term(const fgs_fuzzy *f, uint8_t out, const int8_t ante[FGS_FUZZY_MAX_VARS])
+{
+    int found = 0;
+    int8_t term = -1;
+    uint16_t r;
+    uint8_t v;
+    for (r = 0; r < f->rule_count; r++) {
+        const fgs_fuzzy_rule *rule = &f->rules[r];
+        bool same = rule->output == out;
+        for (v = 0; same && v < f->var_count; v++) {
+            same = rule->antecedent[v] == ante[v];
+        }
+        if (same) {
+            found++;
+            term = (int8_t)rule->output_term;
+        }
+    }
+    assert_int_equal(found, 1);
+    return term;
+}
+
+/* Every rule of the predictor's engine against the thesis tables: 2 x 5 x 3
+ * drift and translational rules, 2 x 3 x 3 rotational, 5 + 5 vehicle-specific,
+ * and no other. */
+static void test_rule_tables_are_the_thesis_tables_cell_by_cell(void **state)
+{
+    const fgs_fuzzy *f;
+    uint8_t v_in, w_in, s_in, d_in, drift, trans, rot, veh_t, veh_s, v;
+    int8_t ante[FGS_FUZZY_MAX_VARS];
+    int s, d, x, y;
+    (void)state;
+    init_default(0.0);
+    f = &pred.engine;
+    v_in = var_of(f, "lin_velocity");
+    w_in = var_of(f, "ang_velocity");
+    s_in = var_of(f, "surface");
+    d_in = var_of(f, "distance");
+    drift = var_of(f, "drift");
+    trans = var_of(f, "trans_error");
+    rot = var_of(f, "rot_error");
+    veh_t = var_of(f, "vehicle_theta");
+    veh_s = var_of(f, "vehicle_pos");
+    assert_int_equal(f->rule_count, 2 * 5 * 3 * 2 + 2 * 3 * 3 + 5 * 2);
+    for (v = 0; v < FGS_FUZZY_MAX_VARS; v++) ante[v] = -1;
+    for (s = 0; s < 2; s++) {
+        uint8_t surface_term;
+        assert_int_equal(fgs_fuzzy_find_term(f, s_in, s == 0 ? "slippery" : "rough", &surface_term), FGS_OK);
+        ante[s_in] = (int8_t)surface_term;
+        /* tables 3.1 and 3.3: distance x linear velocity */
+        for (d = 0; d < 5; d++) {
+            for (x = 0; x < 3; x++) {
+                const char *drift_row[3], *trans_row[3];
+                int k;
+                for (k = 0; k < 3; k++) {
+                    drift_row[k] = thesis_drift[s][3 * k + x];
+                    trans_row[k] = thesis_trans[s][3 * k + x];
+                }
+                ante[d_in] = term_of(f, d_in, d, 5);
+                ante[v_in] = term_of(f, v_in, x, 3);
+                assert_int_equal(rule_term(f, drift, ante), term_of(f, drift, expected_label(drift_row, d, 5), 5));
+                assert_int_equal(rule_term(f, trans, ante), term_of(f, trans, expected_label(trans_row, d, 5), 5));
+            }
+        }
+        ante[d_in] = -1;
+        /* table 3.2: linear velocity x angular velocity */
+        for (x = 0; x < 3; x++) {
+            for (y = 0; y < 3; y++) {
+                ante[v_in] = term_of(f, v_in, x, 3);
+                ante[w_in] = term_of(f, w_in, y, 3);
+                assert_int_equal(rule_term(f, rot, ante),
+                                 term_of(f, rot, label_index(thesis_rot[s][3 * x + y], 5), 5));
+            }
+        }
+        ante[v_in] = ante[w_in] = -1;
+    }
+    /* tables 3.4 and 3.5: the distance alone */
+    ante[s_in] = -1;
+    for (d = 0; d < 5; d++) {
+        ante[d_in] = term_of(f, d_in, d, 5);
+        assert_int_equal(rule_term(f, veh_t, ante), term_of(f, veh_t, expected_label(thesis_vehicle, d, 3), 3));
+        assert_int_equal(rule_term(f, veh_s, ante), term_of(f, veh_s, expected_label(thesis_vehicle, d, 3), 3));
+    }
+}
+
+/* An input value where term t is fully true and every other term of the
+ * variable false (checked): a triangle's peak, a shoulder's open end. */
+static fgs_real crisp(const fgs_fuzzy *f, uint8_t var, int8_t t)
+{
+    const fgs_fuzzy_var *vr = &f->vars[var];
+    const fgs_fuzzy_term *term = &vr->terms[t];
+    fgs_real x = term->shape == FGS_FUZZY_SHOULDER_LEFT ? vr->min
+                 : term->shape == FGS_FUZZY_SHOULDER_RIGHT ? vr->max : term->params[1];
+    uint8_t k;
+    for (k = 0; k < vr->term_count; k++) {
+        assert_float_equal(FGS_TO_DOUBLE(fgs_fuzzy_membership(&vr->terms[k], x)), k == (uint8_t)t ? 1.0 : 0.0, 1e-4);
+    }
+    return x;
+}
+
+/* The output term whose own centroid (over the universe) lies nearest v. */
+static int8_t nearest_term(const fgs_fuzzy *f, uint8_t out, fgs_real v)
+{
+    const fgs_fuzzy_var *vr = &f->vars[out];
+    double lo = FGS_TO_DOUBLE(vr->min), hi = FGS_TO_DOUBLE(vr->max), best = 1e9;
+    int8_t pick = -1;
+    uint8_t k;
+    for (k = 0; k < vr->term_count; k++) {
+        double num = 0, den = 0, c;
+        int i;
+        for (i = 0; i < 2000; i++) {
+            double x = lo + (i + 0.5) * (hi - lo) / 2000, m;
+            m = FGS_TO_DOUBLE(fgs_fuzzy_membership(&vr->terms[k], FGS_FROM_DOUBLE(x)));
+            num += m * x;
+            den += m;
+        }
+        c = num / den;
+        if (fabs(c - FGS_TO_DOUBLE(v)) < best) {
+            best = fabs(c - FGS_TO_DOUBLE(v));
+            pick = (int8_t)k;
+        }
+    }
+    return pick;
+}
+
+/* What the engine outputs at crisp inputs: one rule fires per output, so
+ * the defuzzified value lies at the thesis' label, for every cell. */
+static void test_engine_outputs_the_thesis_label_at_crisp_inputs(void **state)
+{
+    fgs_fuzzy *f;
+    uint8_t v_in, w_in, s_in, d_in, drift, trans, rot, veh_t, veh_s;
+    int s, d, x, y;
+    (void)state;
+    init_default(0.0);
+    f = &pred.engine;
+    v_in = var_of(f, "lin_velocity");
+    w_in = var_of(f, "ang_velocity");
+    s_in = var_of(f, "surface");
+    d_in = var_of(f, "distance");
+    drift = var_of(f, "drift");
+    trans = var_of(f, "trans_error");
+    rot = var_of(f, "rot_error");
+    veh_t = var_of(f, "vehicle_theta");
+    veh_s = var_of(f, "vehicle_pos");
+    for (s = 0; s < 2; s++) {
+        uint8_t st;
+        assert_int_equal(fgs_fuzzy_find_term(f, s_in, s == 0 ? "slippery" : "rough", &st), FGS_OK);
+        for (d = 0; d < 5; d++) {
+            for (x = 0; x < 3; x++) {
+                for (y = 0; y < 3; y++) {
+                    const char *drift_row[3], *trans_row[3];
+                    fgs_real out;
+                    int k;
+                    for (k = 0; k < 3; k++) {
+                        drift_row[k] = thesis_drift[s][3 * k + x];
+                        trans_row[k] = thesis_trans[s][3 * k + x];
+                    }
+                    assert_int_equal(fgs_fuzzy_set_input(f, s_in, crisp(f, s_in, (int8_t)st)), FGS_OK);
+                    assert_int_equal(fgs_fuzzy_set_input(f, d_in, crisp(f, d_in, term_of(f, d_in, d, 5))), FGS_OK);
+                    assert_int_equal(fgs_fuzzy_set_input(f, v_in, crisp(f, v_in, term_of(f, v_in, x, 3))), FGS_OK);
+                    assert_int_equal(fgs_fuzzy_set_input(f, w_in, crisp(f, w_in, term_of(f, w_in, y, 3))), FGS_OK);
+                    fgs_fuzzy_process(f);
+                    assert_int_equal(fgs_fuzzy_output(f, drift, &out, NULL), FGS_OK);
+                    assert_int_equal(nearest_term(f, drift, out), term_of(f, drift, expected_label(drift_row, d, 5), 5));
+                    assert_int_equal(fgs_fuzzy_output(f, trans, &out, NULL), FGS_OK);
+                    assert_int_equal(nearest_term(f, trans, out), term_of(f, trans, expected_label(trans_row, d, 5), 5));
+                    assert_int_equal(fgs_fuzzy_output(f, rot, &out, NULL), FGS_OK);
+                    assert_int_equal(nearest_term(f, rot, out), term_of(f, rot, label_index(thesis_rot[s][3 * x + y], 5), 5));
+                    assert_int_equal(fgs_fuzzy_output(f, veh_t, &out, NULL), FGS_OK);
+                    assert_int_equal(nearest_term(f, veh_t, out), term_of(f, veh_t, expected_label(thesis_vehicle, d, 3), 3));
+                    assert_int_equal(fgs_fuzzy_output(f, veh_s, &out, NULL), FGS_OK);
+                    assert_int_equal(nearest_term(f, veh_s, out), term_of(f, veh_s, expected_label(thesis_vehicle, d, 3), 3));
+                }
+            }
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -432,6 +676,8 @@ int main(void)
         cmocka_unit_test(test_sampling_is_deterministic_for_a_seed),
         cmocka_unit_test(test_bad_input_is_refused_and_changes_nothing),
         cmocka_unit_test(test_velocities_beyond_the_universe_are_clamped),
+        cmocka_unit_test(test_rule_tables_are_the_thesis_tables_cell_by_cell),
+        cmocka_unit_test(test_engine_outputs_the_thesis_label_at_crisp_inputs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
