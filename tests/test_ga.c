@@ -221,6 +221,300 @@ static void test_bad_arguments_are_refused(void **state)
     assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, 10, bowl, NULL, &rng, &res), FGS_ERR_ARG);
 }
 
+/* ---- each operator by its effect -----------------------------------------
+ * Fixtures on analytic fitnesses where one operator decides the answer; the
+ * others are switched off through the config where they would blur it. */
+
+/* A GA config that runs one island, no mutation, no polish: crossover and
+ * selection alone. */
+static void crossover_only(fgs_ga_config *cfg)
+{
+    fgs_ga_config_default(cfg);
+    cfg->islands = 1;
+    cfg->mutation_rate = 0;
+    cfg->polish_steps = 0;
+}
+
+#define GX FGS_R(1.0)
+#define GY FGS_R(2.0)
+#define GT FGS_R(0.5)
+
+/* Separable: 1000 per gene at its optimum exactly, less the further it is. */
+static int32_t gene_score(fgs_real v, fgs_real opt)
+{
+    double d = fabs(FGS_TO_DOUBLE(v) - FGS_TO_DOUBLE(opt));
+    return v == opt ? 1000 : (int32_t)(-100.0 * d);
+}
+
+static int32_t separable(void *ctx, const fgs_pose *p)
+{
+    (void)ctx;
+    return gene_score(p->x, GX) + gene_score(p->y, GY) + gene_score(p->theta, GT);
+}
+
+/* Three quarters of the population hold one optimal gene each (x, y or
+ * theta), never two; crossover alone (no mutation, no polish) must put the
+ * three together, exactly. */
+static void test_crossover_assembles_the_optimum_from_its_parents(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_result res;
+    fgs_rng rng, draw;
+    size_t i, n = 48;
+    int32_t best0 = INT32_MIN;
+    (void)state;
+    fgs_rng_seed(&draw, 21);
+    for (i = 0; i < n; i++) {
+        cloud[i].x = FGS_FROM_DOUBLE(-1.0 + FGS_TO_DOUBLE(fgs_rng_sym(&draw)));
+        cloud[i].y = FGS_FROM_DOUBLE(-1.0 + FGS_TO_DOUBLE(fgs_rng_sym(&draw)));
+        cloud[i].theta = FGS_FROM_DOUBLE(-1.5 + FGS_TO_DOUBLE(fgs_rng_sym(&draw)));
+        if (i % 4 == 0) cloud[i].x = GX;
+        if (i % 4 == 1) cloud[i].y = GY;
+        if (i % 4 == 2) cloud[i].theta = GT;
+        if (separable(NULL, &cloud[i]) > best0) best0 = separable(NULL, &cloud[i]);
+    }
+    assert_true(best0 < 1000 + 500); /* one optimal gene at most */
+    crossover_only(&cfg);
+    fgs_rng_seed(&rng, 4);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, separable, NULL, &rng, &res), FGS_OK);
+    assert_true(res.best.x == GX);
+    assert_true(res.best.y == GY);
+    assert_true(res.best.theta == GT);
+    assert_int_equal(res.best_fitness, 3000);
+}
+
+/* Roulette selection (eq. 3.18): a parent is drawn in proportion to its
+ * (shifted) fitness. One chromosome, A, weighs as much as the other 39
+ * together; the children of one generation (no mutation) show who the
+ * parents were: with fitness-proportional drawing about two thirds carry a
+ * gene of A (a pair A, A does not cross), with uniform drawing one in twenty. */
+static fgs_real a_x, a_y, a_theta;
+static unsigned long children, children_of_a, first_calls;
+static int32_t dominant(void *ctx, const fgs_pose *p)
+{
+    (void)ctx;
+    if (first_calls > 0) {
+        first_calls--; /* the initial population */
+    } else {
+        children++;
+        children_of_a += p->x == a_x || p->y == a_y || p->theta == a_theta;
+    }
+    return p->x == a_x ? 39 : 0;
+}
+
+static void test_roulette_draws_parents_in_proportion_to_fitness(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_result res;
+    fgs_rng rng;
+    uint32_t seed;
+    size_t n = 40;
+    (void)state;
+    crossover_only(&cfg);
+    cfg.island_generations = 0;
+    cfg.max_generations = 1;
+    cfg.memo = false;
+    children = children_of_a = 0;
+    for (seed = 1; seed <= 6; seed++) {
+        n = make_cloud(0, 0, 0, 1.0, 1.0, 40, 100 + seed);
+        a_x = cloud[7].x;
+        a_y = cloud[7].y;
+        a_theta = cloud[7].theta;
+        first_calls = n;
+        fgs_rng_seed(&rng, seed);
+        assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, dominant, NULL, &rng, &res), FGS_OK);
+    }
+    print_message("roulette: %lu of %lu children carry a gene of the dominant parent\n", children_of_a, children);
+    assert_true(children >= 60);
+    assert_true(children_of_a * 100 >= children * 40);
+}
+
+/* Incest prevention: parents closer than incest_min_distance genes do not
+ * cross. A population of one pose copied: no crossover, so no fitness call
+ * after the initial ones (no mutation, no polish, no memo); the same
+ * population with one gene apart per pair crosses at distance 1 and not at 2. */
+static unsigned long plain_calls;
+static int32_t plain_counted(void *ctx, const fgs_pose *p)
+{
+    (void)ctx;
+    (void)p;
+    plain_calls++;
+    return 0; /* flat: every pair as likely */
+}
+
+static void test_parents_closer_than_the_incest_distance_do_not_cross(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_result res;
+    fgs_rng rng;
+    size_t i, n = 30;
+    (void)state;
+    crossover_only(&cfg);
+    cfg.memo = false;
+    cfg.max_generations = 3;
+    for (i = 0; i < n; i++) {
+        cloud[i].x = FGS_R(0.5);
+        cloud[i].y = FGS_R(-0.25);
+        cloud[i].theta = FGS_R(0.125);
+    }
+    plain_calls = 0;
+    fgs_rng_seed(&rng, 9);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, plain_counted, NULL, &rng, &res), FGS_OK);
+    assert_int_equal(plain_calls, n);
+    /* one gene apart: x differs between the halves */
+    for (i = 0; i < n; i += 2) cloud[i].x = FGS_R(0.75);
+    plain_calls = 0;
+    fgs_rng_seed(&rng, 9);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, plain_counted, NULL, &rng, &res), FGS_OK);
+    assert_true(plain_calls > n);
+    cfg.incest_min_distance = 2;
+    plain_calls = 0;
+    fgs_rng_seed(&rng, 9);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, plain_counted, NULL, &rng, &res), FGS_OK);
+    assert_int_equal(plain_calls, n);
+}
+
+/* Space and angle mutation move the search out of the cloud (thesis 3.4.5):
+ * a bowl whose bottom lies 1 m and 20 deg outside a cloud of radius 0.1 m and
+ * +-1 deg. Crossover only recombines the cloud's genes and the polish
+ * reaches some 0.2 m and 4 deg: without space mutation the position stays
+ * far, without angle mutation the heading. */
+static int32_t far_bowl(void *ctx, const fgs_pose *p)
+{
+    double dx = FGS_TO_DOUBLE(p->x) - 0.8, dy = FGS_TO_DOUBLE(p->y) + 0.6, dt = FGS_TO_DOUBLE(p->theta) - 0.35;
+    (void)ctx;
+    return (int32_t)(-1e5 * (dx * dx + dy * dy) - 3e5 * dt * dt);
+}
+
+static void test_mutation_carries_the_search_out_of_the_cloud(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_result res;
+    fgs_rng rng;
+    size_t n = make_cloud(0, 0, 0, 0.1, 0.0175, 60, 31), i;
+    double ex, et;
+    (void)state;
+    for (i = 0; i < n; i++) {
+        assert_true(FGS_TO_DOUBLE(cloud[i].x) < 0.1 && FGS_TO_DOUBLE(cloud[i].y) > -0.1);
+        assert_true(FGS_TO_DOUBLE(cloud[i].theta) < 0.02);
+    }
+    fgs_ga_config_default(&cfg);
+    cfg.max_generations = 80;
+    cfg.stall_generations = 10;
+    fgs_rng_seed(&rng, 5);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, far_bowl, NULL, &rng, &res), FGS_OK);
+    ex = hypot(FGS_TO_DOUBLE(res.best.x) - 0.8, FGS_TO_DOUBLE(res.best.y) + 0.6);
+    et = fabs(FGS_TO_DOUBLE(res.best.theta) - 0.35) * 57.29578;
+    print_message("out of the cloud: %.3f m, %.2f deg from the bowl's bottom after %u generations\n", ex, et,
+                  (unsigned)res.generations);
+    assert_true(ex < 0.05);
+    assert_true(et < 1.0);
+}
+
+/* Cross-generational elitist survival: parents and offspring compete, so
+ * the best pose the run ever scored survives to the end. On a fitness that
+ * is noise (a hash of the pose), no polish: the answer is the best score the
+ * fitness ever returned. */
+static int32_t noise_best;
+static int32_t noise(void *ctx, const fgs_pose *p)
+{
+    const unsigned char *b = (const unsigned char *)p;
+    uint32_t h = 2166136261u;
+    size_t i;
+    int32_t v;
+    (void)ctx;
+    for (i = 0; i < sizeof *p; i++) h = (h ^ b[i]) * 16777619u;
+    v = (int32_t)(h % 100000u);
+    if (v > noise_best) noise_best = v;
+    return v;
+}
+
+static void test_the_best_pose_ever_scored_survives(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_result res;
+    fgs_rng rng;
+    size_t n = make_cloud(0, 0, 0, 0.5, 0.3, 100, 41);
+    fgs_pose check;
+    (void)state;
+    fgs_ga_config_default(&cfg);
+    cfg.polish_steps = 0;
+    noise_best = -1;
+    fgs_rng_seed(&rng, 6);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, noise, NULL, &rng, &res), FGS_OK);
+    assert_true(res.generations > cfg.island_generations);
+    assert_int_equal(res.best_fitness, noise_best);
+    check = res.best;
+    assert_int_equal(noise(NULL, &check), noise_best);
+}
+
+/* Islands evolve apart for island_generations before they merge: two
+ * clusters in opposite sectors (x > 0, y < 0 and x < 0, y > 0) never mix
+ * genes while apart; after the merge they do. */
+static unsigned long mixed;
+static int32_t heading_bowl(void *ctx, const fgs_pose *p)
+{
+    double x = FGS_TO_DOUBLE(p->x), y = FGS_TO_DOUBLE(p->y), t = FGS_TO_DOUBLE(p->theta);
+    (void)ctx;
+    mixed += (x > 0.5 && y > 0.5) || (x < -0.5 && y < -0.5);
+    return (int32_t)(-1000.0 * t * t); /* the position is free: only the heading scores */
+}
+
+static void test_islands_evolve_apart_then_merge(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_result res;
+    fgs_rng rng, draw;
+    size_t i, n = 41;
+    (void)state;
+    fgs_rng_seed(&draw, 17);
+    cloud[0].x = cloud[0].y = 0; /* the prediction: the islands' centre, a poor heading */
+    cloud[0].theta = FGS_R(1.2);
+    for (i = 1; i < n; i++) {
+        double sx = i % 2 ? 1.0 : -1.0;
+        cloud[i].x = FGS_FROM_DOUBLE(sx * (1.0 + 0.2 * FGS_TO_DOUBLE(fgs_rng_sym(&draw))));
+        cloud[i].y = FGS_FROM_DOUBLE(-sx * (1.0 + 0.2 * FGS_TO_DOUBLE(fgs_rng_sym(&draw))));
+        cloud[i].theta = FGS_FROM_DOUBLE(0.3 * FGS_TO_DOUBLE(fgs_rng_sym(&draw)));
+    }
+    crossover_only(&cfg);
+    cfg.islands = 3;
+    cfg.memo = false;
+    cfg.max_generations = cfg.island_generations; /* the islands' phase alone */
+    mixed = 0;
+    fgs_rng_seed(&rng, 2);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, heading_bowl, NULL, &rng, &res), FGS_OK);
+    assert_int_equal(res.generations, cfg.island_generations);
+    assert_int_equal(mixed, 0);
+    cfg.max_generations = (uint16_t)(cfg.island_generations + 4);
+    cfg.stall_generations = 4;
+    fgs_rng_seed(&rng, 2);
+    assert_int_equal(fgs_ga_run(&cfg, &ws, cloud, n, heading_bowl, NULL, &rng, &res), FGS_OK);
+    print_message("islands: %lu children mix the sectors after the merge\n", mixed);
+    assert_true(res.generations > cfg.island_generations);
+    assert_true(mixed > 0);
+}
+
+/* The polish reaches below the mutation lattice: from 3 cm and 0.6 deg off
+ * a bowl's bottom to within a few millimetres and a tenth of a degree. */
+static void test_polish_reaches_below_the_mutation_step(void **state)
+{
+    fgs_ga_config cfg;
+    fgs_ga_chromosome c;
+    uint32_t evals = 0;
+    (void)state;
+    fgs_ga_config_default(&cfg);
+    c.pose.x = FGS_R(1.03);
+    c.pose.y = FGS_R(-2.02);
+    c.pose.theta = FGS_R(0.51);
+    c.fitness = bowl(NULL, &c.pose);
+    fgs_ga_polish(&cfg, bowl, NULL, &c, &evals);
+    assert_true(evals > 0);
+    assert_true(fabs(FGS_TO_DOUBLE(c.pose.x) - 1.0) < 0.005);
+    assert_true(fabs(FGS_TO_DOUBLE(c.pose.y) + 2.0) < 0.005);
+    assert_true(fabs(FGS_TO_DOUBLE(c.pose.theta) - 0.5) < 0.002);
+    assert_int_equal(c.fitness, bowl(NULL, &c.pose));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -231,6 +525,13 @@ int main(void)
         cmocka_unit_test(test_terminating_generation_is_kept),
         cmocka_unit_test(test_single_island_and_tiny_population_work),
         cmocka_unit_test(test_bad_arguments_are_refused),
+        cmocka_unit_test(test_crossover_assembles_the_optimum_from_its_parents),
+        cmocka_unit_test(test_roulette_draws_parents_in_proportion_to_fitness),
+        cmocka_unit_test(test_parents_closer_than_the_incest_distance_do_not_cross),
+        cmocka_unit_test(test_mutation_carries_the_search_out_of_the_cloud),
+        cmocka_unit_test(test_the_best_pose_ever_scored_survives),
+        cmocka_unit_test(test_islands_evolve_apart_then_merge),
+        cmocka_unit_test(test_polish_reaches_below_the_mutation_step),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
