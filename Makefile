@@ -169,6 +169,12 @@ bench-spread: all
 demo: all
 	@BUILD=$(BUILD) sh tools/demo.sh
 
+# make mutate [MUTATE_ARGS="-j 1 ga_*"]: each mutation of bench/mutations.txt
+# in a scratch copy under build/mutate/, built and tested (docs/mutate.md).
+.PHONY: mutate
+mutate:
+	@python3 bench/mutate.py $(MUTATE_ARGS)
+
 # Bare-metal core (arm-none-eabi): per target .text/.data/.bss and sizeof of
 # the big structs; the deepest stack of fgs_slam_update; the link checks
 # (no heap, no libc beyond string.h, no float in the fixed build).

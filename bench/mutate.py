@@ -142,7 +142,11 @@ def run_suite(tree, suite, timeout):
 
 
 def failed_cases(out):
-    return [ln.split("]", 1)[1].strip() for ln in out.splitlines() if ln.startswith("[  FAILED  ] test_")]
+    cases = []
+    for ln in out.splitlines():
+        if ln.startswith("[  FAILED  ] test_") and ln.split("]", 1)[1].strip() not in cases:
+            cases.append(ln.split("]", 1)[1].strip())
+    return cases
 
 
 def check(run_dir, base, m, order, limits, keep):
@@ -153,7 +157,7 @@ def check(run_dir, base, m, order, limits, keep):
         apply(work, m)
         ok, log = build(work, 1)
         if not ok:
-            errors = [ln for ln in log.splitlines() if "error" in ln] or log.strip().splitlines()[-1:]
+            errors = [ln for ln in log.splitlines() if "error:" in ln] or log.strip().splitlines()[-1:]
             return m, "BUILD-FAIL", errors[0][:120] if errors else "", time.time() - t0
         first = [s for s in m.expect if s in order]
         for s in first + [s for s in order if s not in first]:
