@@ -237,6 +237,31 @@ static void test_sweep_keeps_basins_best_first(void **state)
     assert_true(one.x == best[0].x && one.y == best[0].y && one.theta == best[0].theta);
 }
 
+/* The opaque-wall probes as the search sees them: of two poses whose beam
+ * ends on the same far wall, the one looking through a short wall on the
+ * way scores lower (what the prepared penalty buys, not its value). */
+static void test_a_pose_seeing_through_a_wall_scores_lower(void **state)
+{
+    static uint8_t m[FGS_GRID_BYTES(120, 80)];
+    fgs_grid g;
+    fgs_pose origin = {FGS_R(-1), FGS_R(-2), 0};
+    fgs_pose behind = {0, 0, 0}, beside = {0, FGS_R(1.0), 0};
+    int32_t y;
+    (void)state;
+    assert_int_equal(fgs_grid_init(&g, m, sizeof m, 120, 80, FGS_R(0.05), &origin), FGS_OK);
+    for (y = 0; y < 80; y++) {
+        fgs_grid_hit(&g, 80, y);
+    }
+    for (y = 30; y < 50; y++) {
+        fgs_grid_hit(&g, 49, y);
+        fgs_grid_hit(&g, 50, y);
+    }
+    fgs_scan_init(&scan, 1, 0, FGS_R(0.01), FGS_R(30));
+    fgs_scan_set_range_mm(&scan, 0, 3000, NULL);
+    fgs_fitness_prepare(&fit, &g, &scan, 1);
+    assert_true(fgs_fitness_eval(&fit, &behind) < fgs_fitness_eval(&fit, &beside));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -248,6 +273,7 @@ int main(void)
         cmocka_unit_test(test_prior_breaks_ties_towards_odometry),
         cmocka_unit_test(test_known_match_judges_the_known_half),
         cmocka_unit_test(test_sweep_keeps_basins_best_first),
+        cmocka_unit_test(test_a_pose_seeing_through_a_wall_scores_lower),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
