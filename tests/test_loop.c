@@ -468,6 +468,47 @@ static void test_featureless_corridor_does_not_close_falsely(void **state)
     }
 }
 
+/* (issue 18) The self-constraint check on the featureless corridor: a scan
+ * that slides along its walls cannot place a loop, so every candidate there
+ * is refused as ambiguous at once: no correction found along the corridor
+ * is ever pending, judged weak or disagreeing, or accepted. */
+static int corridor_searched;
+static void corridor_move(walker *w, double ds, double dth)
+{
+    const fgs_loop_event *e;
+    move(w, ds, dth);
+    e = loopdiag_event(&slam);
+    if (e != NULL && e->verdict != FGS_LOOP_REJECT_AMBIGUOUS) corridor_searched++;
+}
+
+static void test_corridor_candidates_are_refused_before_the_search(void **state)
+{
+    walker w = {-12, 0, 0, 0, 0, 0};
+    int i, k;
+    (void)state;
+    synth_clear(&world);
+    synth_box(&world, -40, -1, 40, 1);
+    range_m = 12;
+    map_cells = 1200;
+    start(true);
+    corridor_searched = 0;
+    corridor_move(&w, 0, 0);
+    for (k = 0; k < 3; k++) {
+        /* 24 m up, turn round (two quarter turns), 24 m back */
+        for (i = 0; i < (k == 1 ? 0 : 60); i++) corridor_move(&w, 0.4, 0.0);
+        for (i = 0; i < 3 && k < 2; i++) corridor_move(&w, 0.1, 3.14159265358979 / 6);
+    }
+    fgs_slam_finish(&slam);
+    range_m = 25;
+    map_cells = 800;
+    print_message("corridor: %u candidates, %u refused as ambiguous, %d other verdicts\n",
+                  (unsigned)slam.loop.stats.candidates, (unsigned)slam.loop.stats.rejected_ambiguous,
+                  corridor_searched);
+    assert_true(slam.loop.stats.candidates >= 3);
+    assert_int_equal(corridor_searched, 0);
+    assert_int_equal(slam.loop.stats.rejected_ambiguous, slam.loop.stats.candidates);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -475,6 +516,7 @@ int main(void)
         cmocka_unit_test_teardown(test_small_store_keeps_the_first_room_and_closes, reset_store),
         cmocka_unit_test_teardown(test_figure_eight_closes_the_nested_loop, teardown),
         cmocka_unit_test_teardown(test_featureless_corridor_does_not_close_falsely, teardown),
+        cmocka_unit_test_teardown(test_corridor_candidates_are_refused_before_the_search, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
