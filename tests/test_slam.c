@@ -430,6 +430,71 @@ static void test_odometry_only_maps_at_odometry(void **state)
     assert_float_equal(FGS_TO_DOUBLE(out.y), -0.5 * sin(0.5), 1e-4);
 }
 
+/* (issue 18) The write-to-map skip: a scan that still contradicts the map
+ * where it was put (here a box 0.6 m round the robot that is not there, in
+ * the middle of a room mapped free) is not written into the map, and the
+ * next ordinary scans still register. */
+static uint32_t map_digest(void)
+{
+    const fgs_grid *g = fgs_slam_map(&slam);
+    uint32_t h = 2166136261u;
+    int32_t x, y;
+    for (y = 0; y < g->height; y++) {
+        for (x = 0; x < g->width; x++) {
+            h = (h ^ (uint32_t)fgs_grid_state(g, x, y)) * 16777619u;
+        }
+    }
+    return h;
+}
+
+static void test_a_contradicted_scan_is_not_written_into_the_map(void **state)
+{
+    walk w = {-2.0, -1.0, 0.0, 5.0, 7.0, 1.0};
+    synth_world bogus;
+    fgs_pose odom;
+    uint32_t before, kf;
+    int64_t t = 1000000;
+    int i;
+    const fgs_slam_step_info *si;
+    (void)state;
+    synth_clear(&world);
+    synth_room(&world, 8.0, 6.0);
+    synth_box(&world, 1.0, 1.2, 1.6, 1.6);
+    start(128);
+    assert_int_equal(feed(&w, 181, t), FGS_OK);
+    for (i = 0; i < 4; i++) {
+        step(&w, 0.3, 0.0);
+        t += 1000000;
+        assert_int_equal(feed(&w, 181, t), FGS_OK);
+    }
+    before = map_digest();
+    kf = fgs_slam_keyframe_count(&slam);
+    /* 0.6 m on (a keyframe is due), and a scan of a box that is not there */
+    step(&w, 0.6, 0.0);
+    t += 1000000;
+    synth_clear(&bogus);
+    synth_box(&bogus, w.tx - 0.6, w.ty - 0.6, w.tx + 0.6, w.ty + 0.6);
+    synth_scan(&bogus, w.tx, w.ty, w.tt, 181, 30, 0.01, 77, &scan);
+    scan.stamp_us = t;
+    odom.x = FGS_FROM_DOUBLE(w.ox);
+    odom.y = FGS_FROM_DOUBLE(w.oy);
+    odom.theta = FGS_FROM_DOUBLE(w.ot);
+    assert_int_equal(fgs_slam_update(&slam, &odom, &scan, NULL), FGS_OK);
+    si = fgs_slam_last_step(&slam);
+    print_message("contradicted scan: match %.2f, keyframe %d, map skipped %d\n", FGS_TO_DOUBLE(si->match),
+                  (int)si->keyframe, (int)si->map_skipped);
+    assert_int_equal(map_digest(), before);
+    assert_int_equal(fgs_slam_keyframe_count(&slam), kf);
+    /* and the walk goes on registering against the unspoilt map */
+    for (i = 0; i < 3; i++) {
+        step(&w, 0.3, 0.0);
+        t += 1000000;
+        assert_int_equal(feed(&w, 181, t), FGS_OK);
+    }
+    si = fgs_slam_last_step(&slam);
+    assert_true(FGS_TO_DOUBLE(si->match) > 0.8);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -442,6 +507,7 @@ int main(void)
         cmocka_unit_test_teardown(test_full_store_thins_and_never_overwrites, teardown),
         cmocka_unit_test_teardown(test_init_checks_buffer_and_config, teardown),
         cmocka_unit_test_teardown(test_odometry_only_maps_at_odometry, teardown),
+        cmocka_unit_test_teardown(test_a_contradicted_scan_is_not_written_into_the_map, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
