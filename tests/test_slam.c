@@ -495,6 +495,33 @@ static void test_a_contradicted_scan_is_not_written_into_the_map(void **state)
     assert_true(FGS_TO_DOUBLE(si->match) > 0.8);
 }
 
+/* (issue 18) The heading check: turning on the spot is where wheel odometry
+ * errs most. The second scan of a run (no recovery yet: it needs two
+ * registered scans) comes after a 35 deg turn the odometry did not see; the
+ * heading scan +-45 deg finds it, the GA's cloud (a few degrees wide) does
+ * not reach it. */
+static void test_a_turn_the_odometry_missed_is_found_by_the_heading_check(void **state)
+{
+    fgs_pose odom = {0, 0, 0}, out;
+    double err;
+    (void)state;
+    synth_clear(&world);
+    synth_room(&world, 8.0, 6.0);
+    synth_box(&world, 1.0, 1.2, 1.6, 1.6);
+    start(16);
+    synth_scan(&world, -1.0, -0.5, 0.0, 181, 30, 0.01, 1, &scan);
+    scan.stamp_us = 1000000;
+    assert_int_equal(fgs_slam_update(&slam, &odom, &scan, &out), FGS_OK);
+    synth_scan(&world, -1.0, -0.5, 0.61, 181, 30, 0.01, 2, &scan);
+    scan.stamp_us = 2000000;
+    assert_int_equal(fgs_slam_update(&slam, &odom, &scan, &out), FGS_OK);
+    err = fabs(FGS_TO_DOUBLE(out.theta) - 0.61) * 57.29578;
+    print_message("missed turn: heading %.2f deg (truth 34.95), match %.2f\n", FGS_TO_DOUBLE(out.theta) * 57.29578,
+                  FGS_TO_DOUBLE(fgs_slam_last_step(&slam)->match));
+    assert_true(err < 1.0);
+    assert_true(hypot(FGS_TO_DOUBLE(out.x), FGS_TO_DOUBLE(out.y)) < 0.05);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -508,6 +535,7 @@ int main(void)
         cmocka_unit_test_teardown(test_init_checks_buffer_and_config, teardown),
         cmocka_unit_test_teardown(test_odometry_only_maps_at_odometry, teardown),
         cmocka_unit_test_teardown(test_a_contradicted_scan_is_not_written_into_the_map, teardown),
+        cmocka_unit_test_teardown(test_a_turn_the_odometry_missed_is_found_by_the_heading_check, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
