@@ -219,35 +219,41 @@ static void store_nodes(fgs_slam *s)
     fgs_kf_reindex(&s->kf);
 }
 
-/* Re-adds up to `budget` keyframes: first those near the robot (where the
- * next scans are matched), then the rest, newest first in each pass.
- * Returns true when done. */
+static void rebuild_add(fgs_slam *s, fgs_keyframe *k)
+{
+    fgs_kf_scan(k, &s->scan);
+    fgs_grid_add_scan(&s->grid, &k->pose, &s->scan, NULL);
+    k->in_map = true;
+}
+
+/* Re-adds up to `budget` keyframes: first those still missing within
+ * rebuild_near_m of where the robot is now (the next scans are matched
+ * there, and the robot moves on while the rebuild runs), then the rest,
+ * newest first. Returns true when every keyframe is back. */
 static bool rebuild_slice(fgs_slam *s, uint32_t budget)
 {
     fgs_slam_loop *L = &s->loop;
-    const fgs_real near2 = FGS_MUL(s->cfg.loop.rebuild_near_m, s->cfg.loop.rebuild_near_m);
-    uint32_t added = 0, looked = 0;
+    uint32_t added = 0, looked = 0, i;
+    fgs_kf_query q;
+    fgs_kf_query_start(&s->kf, &s->pose, s->cfg.loop.rebuild_near_m, &q);
+    while (added < budget && fgs_kf_query_next(&s->kf, &q, &i)) {
+        fgs_keyframe *k = kf_at(s, i);
+        if (!k->in_map) {
+            rebuild_add(s, k);
+            added++;
+        }
+    }
     while (added < budget && looked < 16u * budget) {
         fgs_keyframe *k;
         if (L->rebuild_next == FGS_KF_NONE) {
-            if (L->rebuild_pass == 1) {
-                L->phase = FGS_LOOP_IDLE;
-                return true;
-            }
-            L->rebuild_pass = 1;
-            L->rebuild_next = L->rebuild_top;
-            continue;
+            L->phase = FGS_LOOP_IDLE;
+            return true;
         }
         k = kf_at(s, L->rebuild_next);
         looked++;
-        if (k != NULL) {
-            fgs_real dx = k->pose.x - L->rebuild_center.x, dy = k->pose.y - L->rebuild_center.y;
-            bool near = FGS_MUL(dx, dx) + FGS_MUL(dy, dy) <= near2;
-            if (near == (L->rebuild_pass == 0)) {
-                fgs_kf_scan(k, &s->scan);
-                fgs_grid_add_scan(&s->grid, &k->pose, &s->scan, NULL);
-                added++;
-            }
+        if (k != NULL && !k->in_map) {
+            rebuild_add(s, k);
+            added++;
         }
         L->rebuild_next = L->rebuild_next == 0 ? FGS_KF_NONE : L->rebuild_next - 1;
     }
@@ -259,11 +265,12 @@ static bool rebuild_slice(fgs_slam *s, uint32_t budget)
 static void start_rebuild(fgs_slam *s)
 {
     fgs_slam_loop *L = &s->loop;
+    uint32_t i;
     fgs_grid_clear(&s->grid);
-    L->rebuild_top = kf_count(s) - 1;
-    L->rebuild_next = L->rebuild_top;
-    L->rebuild_pass = 0;
-    L->rebuild_center = s->pose;
+    for (i = 0; i < kf_count(s); i++) {
+        kf_at(s, i)->in_map = false;
+    }
+    L->rebuild_next = kf_count(s) - 1;
     L->phase = FGS_LOOP_REBUILD;
     rebuild_slice(s, s->cfg.loop.rebuild_per_step);
 }

@@ -174,7 +174,8 @@ static bool store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
     k->angle_step_rad = scan->angle_step_rad;
     k->range_max_m = scan->range_max_m;
     k->mount = scan->mount;
-    k->thin = false;
+    k->thin = 0;
+    k->in_map = true; /* the caller writes it into the map next */
     for (i = 0; i < scan->count; i++) {
         k->range_mm[i] = scan->range_mm[i];
     }

@@ -64,6 +64,7 @@ typedef struct fgs_keyframe {
     fgs_pose mount;
     uint16_t *range_mm;         /* count ranges, inside the caller's buffer */
     uint8_t thin;               /* fgs_kf_thin's mark */
+    bool in_map;                /* drawn into the map (a rebuild re-adds those that are not) */
 } fgs_keyframe;
 
 typedef struct fgs_kf_store {

@@ -27,8 +27,10 @@
  *    GA starting from its remembered terminating generation, against a local
  *    map of its neighbours on the loop (one pose per scan).
  * Then the grid is cleared and rebuilt from the stored keyframes,
- * rebuild_per_step keyframes per scan: those within rebuild_near_m of the
- * robot first (the next scans are matched there), then the rest; the first
+ * rebuild_per_step keyframes per scan: in each step those still missing
+ * within rebuild_near_m of where the robot is then (the next scans are
+ * matched there, and the robot moves on while the rebuild runs), then the
+ * rest, newest first; the first
  * slice in the step that clears, so no scan is matched against an empty map
  * (that step does its last sweeps or pose search and one slice).
  * fgs_slam_finish runs what is left at once.

@@ -147,10 +147,7 @@ typedef struct fgs_slam_loop {
     uint32_t cursor;            /* backward correction position (node index) */
     uint32_t loop_from;         /* node indices of the loop being corrected */
     uint32_t loop_to;
-    uint32_t rebuild_next;      /* next keyframe index the rebuild looks at (FGS_KF_NONE: pass done) */
-    uint32_t rebuild_top;       /* newest keyframe index when the rebuild began (newer ones are in already) */
-    uint8_t rebuild_pass;       /* 0: near the robot, 1: the rest */
-    fgs_pose rebuild_center;
+    uint32_t rebuild_next;      /* next keyframe index the rebuild's pass looks at (FGS_KF_NONE: done) */
     bool pending;
     uint32_t pending_scan;
     uint32_t pending_match;
