@@ -7,6 +7,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -287,6 +289,247 @@ static void test_unwritable_directory_is_io_error_with_message(void **state)
     assert_non_null(strstr(err, "/nonexistent/fgslam"));
 }
 
+/* ---- streamed PGM, bounded PNG ------------------------------------------------------------ */
+/* A tiled grid over heap storage (big extents, few tiles). */
+typedef struct big_grid {
+    uint8_t *mem;
+    fgs_grid g;
+} big_grid;
+
+static void big_init(big_grid *b, int32_t w, int32_t h, uint32_t tiles)
+{
+    size_t n = fgs_grid_tiled_bytes_needed(w, h, tiles);
+    fgs_pose origin = {FGS_R(-3.0), FGS_R(2.0), 0};
+    assert_true(n > 0);
+    b->mem = calloc(1, n);
+    assert_non_null(b->mem);
+    assert_int_equal(fgs_grid_init_tiled_zeroed(&b->g, b->mem, n, w, h, tiles, FGS_R(0.05), &origin), FGS_OK);
+}
+
+/* The PGM as the whole-plane writer made it: header, then fgs_export_render's plane. */
+static uint8_t *full_plane_pgm(const fgs_grid *g, const fgs_export_box *b, size_t *n)
+{
+    size_t w = (size_t)(b->max_x - b->min_x + 1), h = (size_t)(b->max_y - b->min_y + 1);
+    char head[128];
+    int hl = snprintf(head, sizeof head, "P5\n# fgslam map, resolution %g m\n%lu %lu\n255\n",
+                      FGS_TO_DOUBLE(g->resolution_m), (unsigned long)w, (unsigned long)h);
+    uint8_t *out = malloc((size_t)hl + w * h);
+    assert_non_null(out);
+    memcpy(out, head, (size_t)hl);
+    assert_int_equal(fgs_export_render(g, b, out + hl, w * h), FGS_OK);
+    *n = (size_t)hl + w * h;
+    return out;
+}
+
+static void test_streamed_pgm_is_byte_identical_to_the_full_plane_render(void **state)
+{
+    fixture *f = *state;
+    big_grid big;
+    fgs_export_box b;
+    char err[256];
+    uint8_t *want, *got;
+    size_t nw, ng;
+    uint32_t seed = 12345u, i;
+    int32_t margin;
+    /* 300 x 200 cells, 5 x 4 tiles, 12 slots: some tiles stay without one
+     * (unknown); random counters over the whole extent, so every state sits
+     * on every tile border somewhere */
+    big_init(&big, 300, 200, 12);
+    for (i = 0; i < 6000; i++) {
+        int32_t x, y;
+        seed = seed * 1103515245u + 12345u;
+        x = (int32_t)((seed >> 8) % 300u);
+        seed = seed * 1103515245u + 12345u;
+        y = (int32_t)((seed >> 8) % 200u);
+        (void)fgs_grid_set(&big.g, x, y, (uint8_t)(1u + (seed >> 20) % 15u)); /* FGS_ERR_FULL off the pool */
+    }
+    assert_true(big.g.tiles_full > 0); /* some writes found no slot: absent tiles are in the box */
+    assert_true(big.g.occupied > 100);
+    for (margin = 0; margin <= 400; margin += 400) { /* the seen box, and the whole map */
+        assert_int_equal(fgs_export_crop(&big.g, margin, &b), FGS_OK);
+        want = full_plane_pgm(&big.g, &b, &nw);
+        assert_int_equal(fgs_export_pgm(&big.g, &b, path_in(f, "s.pgm"), err, sizeof err), FGS_OK);
+        got = slurp(path_in(f, "s.pgm"), &ng);
+        assert_int_equal(ng, nw);
+        assert_memory_equal(got, want, nw);
+        free(got);
+        free(want);
+    }
+    /* a row outside the box is refused, not rendered */
+    {
+        uint8_t row[300];
+        assert_int_equal(fgs_export_render_row(&big.g, &b, b.max_y + 1, row), FGS_ERR_ARG);
+        assert_int_equal(fgs_export_render_row(&big.g, &b, b.min_y, row), FGS_OK);
+    }
+    free(big.mem);
+}
+
+/* Smallest f by brute force. */
+static size_t scale_by_search(size_t w, size_t h, size_t max)
+{
+    size_t f = 1;
+    while (((w + f - 1) / f) * ((h + f - 1) / f) > max) {
+        f++;
+    }
+    return f;
+}
+
+static void test_png_scale_is_the_smallest_factor_that_fits(void **state)
+{
+    static const size_t sides[] = {1, 2, 3, 7, 64, 999, 1000, 1001, 1414, 1415, 4941, 5001, 16384};
+    static const uint32_t bounds[] = {1, 2, 3, 10, 1000, 65536, 1999999, FGS_EXPORT_PNG_MAX_PIXELS};
+    size_t i, j, k;
+    (void)state;
+    for (i = 0; i < sizeof sides / sizeof sides[0]; i++) {
+        for (j = 0; j < sizeof sides / sizeof sides[0]; j++) {
+            for (k = 0; k < sizeof bounds / sizeof bounds[0]; k++) {
+                fgs_export_box b = {0, 0, (int32_t)sides[i] - 1, (int32_t)sides[j] - 1};
+                size_t pw = 0, ph = 0, want = scale_by_search(sides[i], sides[j], bounds[k]);
+                assert_int_equal(fgs_export_png_scale(&b, bounds[k], &pw, &ph), want);
+                assert_true(pw * ph <= bounds[k]);
+                assert_int_equal(pw, (sides[i] + want - 1) / want);
+                assert_int_equal(ph, (sides[j] + want - 1) / want);
+            }
+        }
+    }
+    {
+        fgs_export_box b = {0, 0, 9, 9}, bad = {5, 0, 4, 9};
+        assert_int_equal(fgs_export_png_scale(&b, 0, NULL, NULL), 0);
+        assert_int_equal(fgs_export_png_scale(&bad, 100, NULL, NULL), 0);
+        assert_int_equal(fgs_export_png_scale(NULL, 100, NULL, NULL), 0);
+        assert_int_equal(fgs_export_png_scale(&b, 100, NULL, NULL), 1);
+    }
+}
+
+/* A 3000 x 2000 cell map: a wall one cell thick along iy = 1000 (ix 100..2900)
+ * with free cells below it, two corner cells that make the seen box the whole
+ * map, a trajectory along iy = 500 from ix 200 to 2800. */
+static void big_world(big_grid *big, fgs_export_point traj[2])
+{
+    int32_t x;
+    double res;
+    big_init(big, 3000, 2000, 200);
+    for (x = 100; x <= 2900; x++) {
+        assert_int_equal(fgs_grid_set(&big->g, x, 1000, 15), FGS_OK);
+        assert_int_equal(fgs_grid_set(&big->g, x, 999, 1), FGS_OK);
+    }
+    assert_int_equal(fgs_grid_set(&big->g, 0, 0, 1), FGS_OK);
+    assert_int_equal(fgs_grid_set(&big->g, 2999, 1999, 1), FGS_OK);
+    res = FGS_TO_DOUBLE(big->g.resolution_m);
+    traj[0].x = FGS_TO_DOUBLE(big->g.origin_x) + 200.5 * res;
+    traj[1].x = FGS_TO_DOUBLE(big->g.origin_x) + 2800.5 * res;
+    traj[0].y = traj[1].y = FGS_TO_DOUBLE(big->g.origin_y) + 500.5 * res;
+}
+
+static void test_png_of_a_big_map_is_bounded_and_keeps_walls_and_trajectory(void **state)
+{
+    fixture *f = *state;
+    static const uint32_t bounds[] = {FGS_EXPORT_PNG_MAX_PIXELS, 50000};
+    big_grid big;
+    fgs_export_point traj[2];
+    fgs_export_config cfg;
+    fgs_export_box b;
+    char err[256];
+    size_t k;
+    big_world(&big, traj);
+    fgs_export_config_default(&cfg);
+    assert_int_equal(cfg.png_max_pixels, FGS_EXPORT_PNG_MAX_PIXELS);
+    assert_int_equal(fgs_export_crop(&big.g, 0, &b), FGS_OK);
+    assert_int_equal(b.max_x - b.min_x + 1, 3000);
+    assert_int_equal(b.max_y - b.min_y + 1, 2000);
+    for (k = 0; k < sizeof bounds / sizeof bounds[0]; k++) {
+        size_t n;
+        uint8_t *png, *img;
+        int w, h, comp, sf, col, black = 0, path = 0, row_wall, row_free, row_path;
+        cfg.png_max_pixels = bounds[k];
+        sf = fgs_export_png_scale(&b, bounds[k], NULL, NULL);
+        assert_int_equal(sf, k == 0 ? 2 : 11); /* 6 Mpx: 2 cells a pixel; 50 kpx: 11 */
+        assert_int_equal(fgs_export_png(&big.g, &b, &cfg, traj, 2, path_in(f, "big.png"), err, sizeof err), FGS_OK);
+        png = slurp(path_in(f, "big.png"), &n);
+        img = stbi_load_from_memory(png, (int)n, &w, &h, &comp, 3);
+        assert_non_null(img);
+        assert_int_equal(w, (3000 + sf - 1) / sf);
+        assert_int_equal(h, (2000 + sf - 1) / sf);
+        assert_true((size_t)w * (size_t)h <= bounds[k]);
+        /* pixel row r covers cell rows 1999 - r f down to 1999 - r f - f + 1 */
+        row_wall = (1999 - 1000) / sf;
+        row_free = (1999 - 999) / sf;
+        row_path = (1999 - 500) / sf;
+        for (col = 0; col < w; col++) {
+            const uint8_t *p = img + 3 * ((size_t)row_wall * (size_t)w + (size_t)col);
+            const uint8_t *q = img + 3 * ((size_t)row_path * (size_t)w + (size_t)col);
+            bool in_wall = col >= 100 / sf && col <= 2900 / sf;
+            /* the one-cell wall survives the shrinking in every pixel it touches */
+            assert_int_equal(p[0], in_wall ? FGS_EXPORT_OCCUPIED : FGS_EXPORT_UNKNOWN);
+            black += p[0] == FGS_EXPORT_OCCUPIED;
+            path += q[0] == cfg.path_rgb[0] && q[1] == cfg.path_rgb[1] && q[2] == cfg.path_rgb[2];
+        }
+        assert_int_equal(black, 2900 / sf - 100 / sf + 1);
+        if (row_free != row_wall) { /* the free side, where it has its own pixel row */
+            const uint8_t *p = img + 3 * ((size_t)row_free * (size_t)w + (size_t)(1500 / sf));
+            assert_int_equal(p[0], FGS_EXPORT_FREE);
+        }
+        /* the trajectory is drawn at the picture's scale: ix 200..2800, less
+         * the start marker's columns */
+        assert_true(path >= 2800 / sf - 200 / sf + 1 - 3);
+        {
+            const uint8_t *p = img + 3 * ((size_t)row_path * (size_t)w + (size_t)(200 / sf)); /* start marker */
+            assert_int_equal(p[0], cfg.start_rgb[0]);
+            assert_int_equal(p[1], cfg.start_rgb[1]);
+        }
+        stbi_image_free(img);
+        free(png);
+    }
+    cfg.png_max_pixels = 0;
+    assert_int_equal(fgs_export_png(&big.g, &b, &cfg, traj, 2, path_in(f, "bad.png"), err, sizeof err), FGS_ERR_ARG);
+    cfg.png_max_pixels = FGS_EXPORT_PNG_LIMIT + 1u;
+    assert_int_equal(fgs_export_png(&big.g, &b, &cfg, traj, 2, path_in(f, "bad.png"), err, sizeof err), FGS_ERR_ARG);
+    assert_int_equal(access(path_in(f, "bad.png"), F_OK), -1);
+    free(big.mem);
+}
+
+/* Exporting a 5000 x 5000 cell box (MIT Killian Court's size) takes a bounded
+ * amount of memory: measured as the peak resident set of a child process
+ * that does nothing else. The whole-plane export took 175 MB here (a grey
+ * plane, an RGB copy and stb's filtered copy); now one PGM row and a 2 Mpx
+ * picture, ~12 MB. The bound leaves room for a sanitizer's or an emulator's
+ * own memory. */
+#define EXPORT_RSS_BOUND_KB (64L * 1024L)
+
+static void test_export_of_a_killian_sized_map_stays_in_bounded_memory(void **state)
+{
+    fixture *f = *state;
+    struct rusage ru;
+    int status = -1;
+    size_t n;
+    pid_t child = fork();
+    assert_true(child >= 0);
+    if (child == 0) {
+        big_grid big;
+        size_t bytes = fgs_grid_tiled_bytes_needed(5000, 5000, 16);
+        fgs_pose origin = {0, 0, 0};
+        fgs_export_point traj[2] = {{1.0, 1.0}, {240.0, 240.0}};
+        char err[256];
+        big.mem = calloc(1, bytes);
+        if (big.mem == NULL ||
+            fgs_grid_init_tiled_zeroed(&big.g, big.mem, bytes, 5000, 5000, 16, FGS_R(0.05), &origin) != FGS_OK ||
+            fgs_grid_set(&big.g, 0, 0, 15) != FGS_OK || fgs_grid_set(&big.g, 4999, 4999, 15) != FGS_OK) {
+            _exit(2);
+        }
+        _exit(fgs_export_map(&big.g, NULL, f->dir, "k", traj, 2, err, sizeof err) == FGS_OK ? 0 : 1);
+    }
+    assert_int_equal(waitpid(child, &status, 0), child);
+    assert_true(WIFEXITED(status));
+    assert_int_equal(WEXITSTATUS(status), 0);
+    assert_int_equal(getrusage(RUSAGE_CHILDREN, &ru), 0);
+    assert_true(ru.ru_maxrss > 0);
+    assert_true(ru.ru_maxrss < EXPORT_RSS_BOUND_KB);
+    free(slurp(path_in(f, "k.pgm"), &n));
+    assert_true(n > (size_t)5000 * 5000); /* the PGM is full resolution */
+    assert_int_equal(access(path_in(f, "k.png"), R_OK), 0);
+    assert_int_equal(access(path_in(f, "k.yaml"), R_OK), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -298,6 +541,11 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_export_map_writes_three_files_and_no_temporaries, setup, teardown),
         cmocka_unit_test_setup_teardown(test_atomic_file_replaces_on_commit_and_keeps_old_on_abort, setup, teardown),
         cmocka_unit_test_setup_teardown(test_unwritable_directory_is_io_error_with_message, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_streamed_pgm_is_byte_identical_to_the_full_plane_render, setup, teardown),
+        cmocka_unit_test(test_png_scale_is_the_smallest_factor_that_fits),
+        cmocka_unit_test_setup_teardown(test_png_of_a_big_map_is_bounded_and_keeps_walls_and_trajectory, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(test_export_of_a_killian_sized_map_stays_in_bounded_memory, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

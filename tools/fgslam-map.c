@@ -7,7 +7,8 @@
  *
  * info prints the header and what the map holds; check prints nothing and
  * only answers with its exit code; export writes DIR/NAME.pgm + .yaml
- * (ROS map_server) and DIR/NAME.png (NAME defaults to "map"). A damaged or
+ * (ROS map_server, one cell a pixel) and DIR/NAME.png (NAME defaults to
+ * "map"; at most FGS_EXPORT_PNG_MAX_PIXELS pixels, export.h). A damaged or
  * truncated snapshot is refused with a message naming the problem. Exit
  * codes: 0 ok, 1 usage, 2 snapshot refused or unreadable, 3 output error.
  */
@@ -28,7 +29,10 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: fgslam-map info SNAPSHOT\n"
                "       fgslam-map check SNAPSHOT\n"
-               "       fgslam-map export SNAPSHOT -o DIR [--base NAME] [--margin CELLS]\n");
+               "       fgslam-map export SNAPSHOT -o DIR [--base NAME] [--margin CELLS]\n"
+               "export writes NAME.pgm + NAME.yaml (ROS map_server, one cell a pixel) and NAME.png\n"
+               "(a map of more than %lu cells shrunk to fit that many pixels)\n",
+               (unsigned long)FGS_EXPORT_PNG_MAX_PIXELS);
 }
 
 static void print_info(const char *path, const fgs_snapshot_info *in, const fgs_grid *g)

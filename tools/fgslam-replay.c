@@ -5,7 +5,8 @@
  *
  * DIR gets trajectory.tum (one line per registered scan, t x y z qx qy qz qw,
  * poses from the keyframe store where it still holds the scan), map.pgm +
- * map.yaml (ROS map_server), map.png (map and trajectory) and stats.csv (one
+ * map.yaml (ROS map_server, one cell a pixel), map.png (map and trajectory,
+ * shrunk to at most FGS_EXPORT_PNG_MAX_PIXELS pixels) and stats.csv (one
  * line per registered scan). Exit codes: 0 ok, 1 usage, 2 input error (log
  * unreadable or without scans; any malformed line with --strict), 3 output
  * error.
@@ -95,8 +96,12 @@ static void usage(FILE *f)
             "  --loop-detector D   geometric | heading (the thesis') | both\n"
             "  --loop-correction C graph | backward (the thesis')\n"
             "  --strict            stop at the first malformed line (exit 2)\n"
-            "  --quiet             no progress or summary\n",
-            FGS_GRID_TILE, FGS_GRID_TILE, (unsigned)FGS_GRID_TILE_BYTES, DEFAULT_MAP_TILES, DEFAULT_KEYFRAMES, FGS_GA_MAX_POP);
+            "  --quiet             no progress or summary\n"
+            "DIR gets trajectory.tum, stats.csv, loops.csv, map.pgm + map.yaml (ROS map_server, one\n"
+            "cell a pixel) and map.png (map and trajectory; a map of more than %lu cells is shrunk\n"
+            "to fit that many pixels, each the most occupied of its cells)\n",
+            FGS_GRID_TILE, FGS_GRID_TILE, (unsigned)FGS_GRID_TILE_BYTES, DEFAULT_MAP_TILES, DEFAULT_KEYFRAMES, FGS_GA_MAX_POP,
+            (unsigned long)FGS_EXPORT_PNG_MAX_PIXELS);
 }
 
 static bool parse_double(const char *s, double *out)

@@ -24,7 +24,7 @@ static fgs_result report(char *err, size_t errlen, fgs_result code, const char *
 
 void fgs_export_config_default(fgs_export_config *cfg)
 {
-    static const fgs_export_config d = {10, {220, 20, 20}, {20, 170, 20}};
+    static const fgs_export_config d = {10, {220, 20, 20}, {20, 170, 20}, FGS_EXPORT_PNG_MAX_PIXELS};
     *cfg = d;
 }
 
@@ -158,11 +158,29 @@ fgs_result fgs_export_crop(const fgs_grid *g, int32_t margin, fgs_export_box *ou
     return FGS_OK;
 }
 
-fgs_result fgs_export_render(const fgs_grid *g, const fgs_export_box *box, uint8_t *gray, size_t bytes)
+/* Grey value of a cell state. */
+static uint8_t grey(fgs_cell_state s)
 {
     static const uint8_t value[3] = {FGS_EXPORT_UNKNOWN, FGS_EXPORT_FREE, FGS_EXPORT_OCCUPIED};
+    return value[(unsigned)s < 3u ? (unsigned)s : 0u];
+}
+
+fgs_result fgs_export_render_row(const fgs_grid *g, const fgs_export_box *box, int32_t iy, uint8_t *gray)
+{
+    int32_t ix;
+    if (g == NULL || box == NULL || gray == NULL || !box_ok(g, box) || iy < box->min_y || iy > box->max_y) {
+        return FGS_ERR_ARG;
+    }
+    for (ix = box->min_x; ix <= box->max_x; ix++) {
+        *gray++ = grey(fgs_grid_state(g, ix, iy));
+    }
+    return FGS_OK;
+}
+
+fgs_result fgs_export_render(const fgs_grid *g, const fgs_export_box *box, uint8_t *gray, size_t bytes)
+{
     size_t w, row = 0;
-    int32_t iy, ix;
+    int32_t iy;
     if (g == NULL || box == NULL || gray == NULL || !box_ok(g, box)) {
         return FGS_ERR_ARG;
     }
@@ -171,56 +189,62 @@ fgs_result fgs_export_render(const fgs_grid *g, const fgs_export_box *box, uint8
         return FGS_ERR_SIZE;
     }
     for (iy = box->max_y; iy >= box->min_y; iy--, row++) {
-        uint8_t *p = gray + row * w;
-        for (ix = box->min_x; ix <= box->max_x; ix++) {
-            fgs_cell_state s = fgs_grid_state(g, ix, iy);
-            *p++ = value[(unsigned)s < 3u ? (unsigned)s : 0u];
-        }
+        fgs_export_render_row(g, box, iy, gray + row * w);
     }
     return FGS_OK;
 }
 
-static fgs_result render_new(const fgs_grid *g, const fgs_export_box *box, uint8_t **out, char *err, size_t errlen)
+int32_t fgs_export_png_scale(const fgs_export_box *box, uint32_t max_pixels, size_t *png_w, size_t *png_h)
 {
-    size_t n;
-    uint8_t *gray = NULL;
-    if (g == NULL || box == NULL || !box_ok(g, box)) {
-        return report(err, errlen, FGS_ERR_ARG, "export: bad grid or crop box");
+    size_t w, h, f;
+    if (box == NULL || max_pixels == 0 || box->min_x > box->max_x || box->min_y > box->max_y) {
+        return 0;
     }
-    n = box_w(box) * box_h(box);
-    gray = malloc(n);
-    if (gray == NULL) {
-        return report(err, errlen, FGS_ERR_FULL, "export: out of memory for %lu pixels", (unsigned long)n);
+    w = box_w(box);
+    h = box_h(box);
+    /* start from the area ratio's square root (never past the answer) and
+     * step up: a few steps, ceil() rounding up each side */
+    f = (size_t)floor(sqrt((double)w * (double)h / (double)max_pixels));
+    f = f < 1 ? 1 : f;
+    while (((w + f - 1) / f) * ((h + f - 1) / f) > max_pixels) {
+        f++;
     }
-    fgs_export_render(g, box, gray, n);
-    *out = gray;
-    return FGS_OK;
+    if (png_w != NULL) {
+        *png_w = (w + f - 1) / f;
+    }
+    if (png_h != NULL) {
+        *png_h = (h + f - 1) / f;
+    }
+    return (int32_t)f;
 }
 
 /* ---- writers ------------------------------------------------------------------ */
-static fgs_result write_pgm(const fgs_grid *g, const fgs_export_box *box, const uint8_t *gray, const char *path,
-                            char *err, size_t errlen)
-{
-    fgs_export_file file;
-    size_t w = box_w(box), h = box_h(box);
-    fgs_result e = fgs_export_file_open(&file, path, err, errlen);
-    if (e != FGS_OK) {
-        return e;
-    }
-    fprintf(file.f, "P5\n# fgslam map, resolution %g m\n%lu %lu\n255\n", FGS_TO_DOUBLE(g->resolution_m),
-            (unsigned long)w, (unsigned long)h);
-    fwrite(gray, 1, w * h, file.f);
-    return fgs_export_file_commit(&file, err, errlen);
-}
-
 fgs_result fgs_export_pgm(const fgs_grid *g, const fgs_export_box *box, const char *path, char *err, size_t errlen)
 {
-    uint8_t *gray = NULL;
-    fgs_result e = render_new(g, box, &gray, err, errlen);
-    if (e == FGS_OK) {
-        e = write_pgm(g, box, gray, path, err, errlen);
-        free(gray);
+    fgs_export_file file;
+    uint8_t *row;
+    size_t w;
+    int32_t iy;
+    fgs_result e;
+    if (g == NULL || box == NULL || !box_ok(g, box)) {
+        return report(err, errlen, FGS_ERR_ARG, "export: bad grid or crop box");
     }
+    w = box_w(box);
+    if ((row = malloc(w)) == NULL) {
+        return report(err, errlen, FGS_ERR_FULL, "export: out of memory for a %lu-pixel row", (unsigned long)w);
+    }
+    if ((e = fgs_export_file_open(&file, path, err, errlen)) == FGS_OK) {
+        /* top row first: the largest y (a failed write shows in the stream's
+         * error flag, which the commit checks) */
+        fprintf(file.f, "P5\n# fgslam map, resolution %g m\n%lu %lu\n255\n", FGS_TO_DOUBLE(g->resolution_m),
+                (unsigned long)w, (unsigned long)box_h(box));
+        for (iy = box->max_y; iy >= box->min_y && !ferror(file.f); iy--) {
+            fgs_export_render_row(g, box, iy, row);
+            fwrite(row, 1, w, file.f);
+        }
+        e = fgs_export_file_commit(&file, err, errlen);
+    }
+    free(row);
     return e;
 }
 
@@ -246,14 +270,16 @@ fgs_result fgs_export_yaml(const fgs_grid *g, const fgs_export_box *box, const c
     return fgs_export_file_commit(&file, err, errlen);
 }
 
-/* Image pixel of a world point, as doubles (column, row from the top). */
-static void to_pixel(const fgs_grid *g, const fgs_export_box *box, const fgs_export_point *p, double *col, double *row)
+/* Picture pixel of a world point, as doubles (column, row from the top),
+ * f cells a pixel. */
+static void to_pixel(const fgs_grid *g, const fgs_export_box *box, int32_t f, const fgs_export_point *p, double *col,
+                     double *row)
 {
     double res = FGS_TO_DOUBLE(g->resolution_m);
     double fx = (p->x - FGS_TO_DOUBLE(g->origin_x)) / res - box->min_x;
     double fy = (p->y - FGS_TO_DOUBLE(g->origin_y)) / res - box->min_y;
-    *col = fx;
-    *row = (double)box_h(box) - fy;
+    *col = fx / f;
+    *row = ((double)box_h(box) - fy) / f;
 }
 
 /* Liang-Barsky: clip the segment to [0,w) x [0,h); false if nothing is left. */
@@ -336,36 +362,65 @@ static void png_write(void *ctx, void *data, int size)
     }
 }
 
-/* Grey map to RGB, trajectory and start marker on top, PNG through a
- * write-then-rename file. */
-static fgs_result write_png(const fgs_grid *g, const fgs_export_box *box, const uint8_t *gray,
-                            const fgs_export_config *cfg, const fgs_export_point *traj, size_t n, const char *path,
-                            char *err, size_t errlen)
+/* The box at f cells a pixel into rgb (pw x ph pixels, 3 bytes each): per
+ * pixel the highest cell state of its block (occupied > free > unknown),
+ * top row = max y. */
+static void render_scaled(const fgs_grid *g, const fgs_export_box *box, int32_t f, uint8_t *rgb, size_t pw, size_t ph)
+{
+    size_t r, c;
+    for (r = 0; r < ph; r++) {
+        uint8_t *line = rgb + 3 * pw * r;
+        int32_t top = box->max_y - (int32_t)r * f, iy, ix;
+        int32_t bottom = top - f + 1 < box->min_y ? box->min_y : top - f + 1;
+        memset(line, FGS_CELL_UNKNOWN, pw); /* states first, in the row's first pw bytes */
+        for (iy = top; iy >= bottom; iy--) {
+            for (c = 0, ix = box->min_x; ix <= box->max_x; c++) {
+                int32_t end = ix + f - 1 > box->max_x ? box->max_x : ix + f - 1;
+                uint8_t s = line[c];
+                for (; ix <= end; ix++) {
+                    uint8_t t = (uint8_t)fgs_grid_state(g, ix, iy);
+                    s = t > s ? t : s;
+                }
+                line[c] = s;
+            }
+        }
+        for (c = pw; c-- > 0;) { /* back to front: pixel c's bytes start at 3c >= c */
+            uint8_t v = grey((fgs_cell_state)line[c]);
+            line[3 * c] = line[3 * c + 1] = line[3 * c + 2] = v;
+        }
+    }
+}
+
+/* Picture of the box bounded by cfg->png_max_pixels, trajectory and start
+ * marker on top, PNG through a write-then-rename file. */
+static fgs_result write_png(const fgs_grid *g, const fgs_export_box *box, const fgs_export_config *cfg,
+                            const fgs_export_point *traj, size_t n, const char *path, char *err, size_t errlen)
 {
     fgs_export_file file;
     uint8_t *rgb;
-    size_t w = box_w(box), h = box_h(box), i;
+    size_t w, h, i;
+    int32_t f;
     fgs_result e;
-    if (w > 0x7fffffffu / 3 || h > 0x7fffffffu) {
-        return report(err, errlen, FGS_ERR_ARG, "%s: image too large for PNG", path);
+    if (cfg->png_max_pixels > FGS_EXPORT_PNG_LIMIT ||
+        (f = fgs_export_png_scale(box, cfg->png_max_pixels, &w, &h)) == 0) {
+        return report(err, errlen, FGS_ERR_ARG, "%s: PNG pixel bound %lu not in 1..%lu", path,
+                      (unsigned long)cfg->png_max_pixels, (unsigned long)FGS_EXPORT_PNG_LIMIT);
     }
     rgb = malloc(3 * w * h);
     if (rgb == NULL) {
         return report(err, errlen, FGS_ERR_FULL, "export: out of memory for the PNG");
     }
-    for (i = 0; i < w * h; i++) {
-        rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = gray[i];
-    }
+    render_scaled(g, box, f, rgb, w, h);
     for (i = 0; i + 1 < n; i++) {
         double c0, r0, c1, r1;
-        to_pixel(g, box, &traj[i], &c0, &r0);
-        to_pixel(g, box, &traj[i + 1], &c1, &r1);
+        to_pixel(g, box, f, &traj[i], &c0, &r0);
+        to_pixel(g, box, f, &traj[i + 1], &c1, &r1);
         draw_segment(rgb, w, h, c0, r0, c1, r1, cfg->path_rgb);
     }
     if (n > 0) {
         double c, r;
         long dx, dy;
-        to_pixel(g, box, &traj[0], &c, &r);
+        to_pixel(g, box, f, &traj[0], &c, &r);
         if (isfinite(c) && isfinite(r) && fabs(c) < 1e9 && fabs(r) < 1e9) {
             for (dy = -2; dy <= 2; dy++) {
                 for (dx = -2; dx <= 2; dx++) {
@@ -401,8 +456,9 @@ fgs_result fgs_export_png(const fgs_grid *g, const fgs_export_box *box, const fg
                           const fgs_export_point *traj, size_t n, const char *path, char *err, size_t errlen)
 {
     fgs_export_config defaults;
-    uint8_t *gray = NULL;
-    fgs_result e;
+    if (g == NULL || box == NULL || !box_ok(g, box)) {
+        return report(err, errlen, FGS_ERR_ARG, "export: bad grid or crop box");
+    }
     if (traj == NULL && n > 0) {
         return report(err, errlen, FGS_ERR_ARG, "export: trajectory missing");
     }
@@ -410,11 +466,7 @@ fgs_result fgs_export_png(const fgs_grid *g, const fgs_export_box *box, const fg
         fgs_export_config_default(&defaults);
         cfg = &defaults;
     }
-    if ((e = render_new(g, box, &gray, err, errlen)) == FGS_OK) {
-        e = write_png(g, box, gray, cfg, traj, n, path, err, errlen);
-        free(gray);
-    }
-    return e;
+    return write_png(g, box, cfg, traj, n, path, err, errlen);
 }
 
 fgs_result fgs_export_map(const fgs_grid *g, const fgs_export_config *cfg, const char *dir, const char *base,
@@ -423,7 +475,6 @@ fgs_result fgs_export_map(const fgs_grid *g, const fgs_export_config *cfg, const
     fgs_export_config defaults;
     fgs_export_box box;
     char *path, image[256];
-    uint8_t *gray = NULL;
     size_t len;
     fgs_result e;
     if (g == NULL || dir == NULL || base == NULL || (traj == NULL && n > 0)) {
@@ -444,21 +495,16 @@ fgs_result fgs_export_map(const fgs_grid *g, const fgs_export_config *cfg, const
     if (path == NULL) {
         return report(err, errlen, FGS_ERR_FULL, "export: out of memory");
     }
-    if ((e = render_new(g, &box, &gray, err, errlen)) != FGS_OK) {
-        free(path);
-        return e;
-    }
     snprintf(path, len, "%s/%s", dir, image);
-    e = write_pgm(g, &box, gray, path, err, errlen);
+    e = fgs_export_pgm(g, &box, path, err, errlen);
     if (e == FGS_OK) {
         snprintf(path, len, "%s/%s.yaml", dir, base);
         e = fgs_export_yaml(g, &box, image, path, err, errlen);
     }
     if (e == FGS_OK) {
         snprintf(path, len, "%s/%s.png", dir, base);
-        e = write_png(g, &box, gray, cfg, traj, n, path, err, errlen);
+        e = fgs_export_png(g, &box, cfg, traj, n, path, err, errlen);
     }
-    free(gray);
     free(path);
     return e;
 }
