@@ -66,6 +66,55 @@ HOT uint8_t plane_at(tiles t, int32_t ix, int32_t iy, int32_t sh, size_t off)
     return tile_of(t, ix, iy, sh)[off + ((size_t)(iy & m) << sh) + (size_t)(ix & m)];
 }
 
+/* The tile of the last read of one plane, for a run of reads that mostly
+ * stay in one tile (neighbouring beams' end points): a read in it costs no
+ * directory look-up and no bound check. It holds only tiles whose cells
+ * all lie before the plane's last column and row (x0 + tile side <= w - 1),
+ * so that every read it answers, nearest cell or bilinear block, is inside
+ * the plane. x0, y0: the tile's first cell, unsigned so that an empty cache
+ * (2^31) is missed by every cell. Local to one loop: the grid may change
+ * between evaluations. */
+typedef struct tile_cache {
+    const uint8_t *base; /* the tile's bytes of the plane */
+    uint32_t x0, y0;
+} tile_cache;
+
+#define CACHE_EMPTY 0x80000000u
+
+HOT void cache_init(tile_cache *c)
+{
+    c->base = NULL;
+    c->x0 = c->y0 = CACHE_EMPTY;
+}
+
+/* Plane bytes of the tile of (ix, iy) (in the plane), remembered in c if
+ * the whole tile is inside. */
+HOT const uint8_t *cache_fill(tiles t, tile_cache *c, int32_t ix, int32_t iy, int32_t w, int32_t h, int32_t sh,
+                              size_t off)
+{
+    int32_t m = (1 << sh) - 1;
+    const uint8_t *base = tile_of(t, ix, iy, sh) + off;
+    if ((ix | m) < w - 1 && (iy | m) < h - 1) {
+        c->base = base;
+        c->x0 = (uint32_t)(ix & ~m);
+        c->y0 = (uint32_t)(iy & ~m);
+    }
+    return base;
+}
+
+/* Byte of plane (sh, off), w x h, at (ix, iy) >= 0 through c; -1 outside. */
+HOT int32_t cached_at(tiles t, tile_cache *c, int32_t ix, int32_t iy, int32_t w, int32_t h, int32_t sh, size_t off)
+{
+    uint32_t m = (1u << sh) - 1u, lx = (uint32_t)ix - c->x0, ly = (uint32_t)iy - c->y0;
+    if (lx <= m && ly <= m) {
+        return c->base[((size_t)ly << sh) + lx];
+    }
+    if (ix >= w || iy >= h) {
+        return -1;
+    }
+    return cache_fill(t, c, ix, iy, w, h, sh, off)[((size_t)((uint32_t)iy & m) << sh) + ((uint32_t)ix & m)];
+}
+
 static fgs_result prepare(fgs_fitness *f, const fgs_grid *grid, const fgs_scan *scan, uint16_t stride, bool coarse)
 {
     fgs_real inv_res, ox, oy;
@@ -185,33 +234,43 @@ static void frame(const fgs_fitness *f, const fgs_pose *pose, fgs_real *c, fgs_r
 }
 
 /* Field of plane (sh, off), w x h, at a point (cell units, already
- * half-cell shifted), x SCALE; -1 outside. */
-HOT int32_t field_at(tiles g, fgs_real wx, fgs_real wy, int32_t w, int32_t h, int32_t sh, size_t off)
+ * half-cell shifted), x SCALE; -1 outside. c: the plane's tile cache. */
+HOT int32_t field_at(tiles g, tile_cache *c, fgs_real wx, fgs_real wy, int32_t w, int32_t h, int32_t sh, size_t off)
 {
-    int32_t ix, iy, lx, ly, m = (1 << sh) - 1;
+    uint32_t lx, ly, m = (1u << sh) - 1u;
+    int32_t ix, iy;
     fgs_real fx, fy, top, bot, v;
     int32_t p0, p1, p2, p3;
+    const uint8_t *p;
     if (wx < 0 || wy < 0) {
         return -1;
     }
     ix = TRUNC(wx);
     iy = TRUNC(wy);
-    if (ix >= w - 1 || iy >= h - 1) {
-        return -1;
-    }
     fx = FRAC(wx);
     fy = FRAC(wy);
-    lx = ix & m;
-    ly = iy & m;
+    lx = (uint32_t)ix - c->x0;
+    ly = (uint32_t)iy - c->y0;
+    if (lx < m && ly < m) {
+        /* the four corners in the cached tile (inside the plane) */
+        p = c->base + ((size_t)ly << sh) + lx;
+    } else {
+        if (ix >= w - 1 || iy >= h - 1) {
+            return -1;
+        }
+        p = cache_fill(g, c, ix, iy, w, h, sh, off);
+        lx = (uint32_t)ix & m;
+        ly = (uint32_t)iy & m;
+        p += ((size_t)ly << sh) + lx;
+    }
     if (lx != m && ly != m) {
         /* the four corners in one tile */
-        const uint8_t *p = tile_of(g, ix, iy, sh) + off + ((size_t)ly << sh) + (size_t)lx;
         p0 = p[0];
         p1 = p[1];
         p2 = p[(size_t)1 << sh];
         p3 = p[((size_t)1 << sh) + 1u];
     } else {
-        p0 = plane_at(g, ix, iy, sh, off);
+        p0 = p[0];
         p1 = plane_at(g, ix + 1, iy, sh, off);
         p2 = plane_at(g, ix, iy + 1, sh, off);
         p3 = plane_at(g, ix + 1, iy + 1, sh, off);
@@ -229,11 +288,13 @@ HOT int32_t end_points(const fgs_fitness *f, fgs_real c, fgs_real s, fgs_real tx
     const int32_t w = f->field_width, h = f->field_height;
     int32_t score = 0;
     uint16_t i;
+    tile_cache tc;
+    cache_init(&tc);
     for (i = 0; i < f->count; i++) {
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
         fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
-        int32_t v = coarse ? field_at(g, wx, wy, w, h, CS, FGS_GRID_TILE_CFIELD)
-                           : field_at(g, wx, wy, w, h, TS, FGS_GRID_TILE_FIELD);
+        int32_t v = coarse ? field_at(g, &tc, wx, wy, w, h, CS, FGS_GRID_TILE_CFIELD)
+                           : field_at(g, &tc, wx, wy, w, h, TS, FGS_GRID_TILE_FIELD);
         if (v > 0) {
             score += v;
         } else if (v == 0 && !coarse) {
@@ -249,10 +310,11 @@ HOT int32_t end_points(const fgs_fitness *f, fgs_real c, fgs_real s, fgs_real tx
 }
 
 /* f's plane at a point, as field_at. */
-static int32_t field_of(const fgs_fitness *f, fgs_real wx, fgs_real wy)
+static int32_t field_of(const fgs_fitness *f, tile_cache *c, fgs_real wx, fgs_real wy)
 {
-    return f->coarse ? field_at(tiles_of(f->grid), wx, wy, f->field_width, f->field_height, CS, FGS_GRID_TILE_CFIELD)
-                     : field_at(tiles_of(f->grid), wx, wy, f->field_width, f->field_height, TS, FGS_GRID_TILE_FIELD);
+    return f->coarse
+               ? field_at(tiles_of(f->grid), c, wx, wy, f->field_width, f->field_height, CS, FGS_GRID_TILE_CFIELD)
+               : field_at(tiles_of(f->grid), c, wx, wy, f->field_width, f->field_height, TS, FGS_GRID_TILE_FIELD);
 }
 
 int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
@@ -261,23 +323,23 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
     fgs_real c, s, tx, ty;
     int32_t score = 0;
     uint16_t i;
+    int k;
     const tiles t = tiles_of(g);
+    tile_cache tc[FGS_FITNESS_PROBES]; /* one per probe of a beam: mid-beams, near-ends */
     frame(f, pose, &c, &s, &tx, &ty);
     score = f->coarse ? end_points(f, c, s, tx, ty, true) : end_points(f, c, s, tx, ty, false);
+    for (k = 0; k < FGS_FITNESS_PROBES; k++) {
+        cache_init(&tc[k]);
+    }
     for (i = 0; i < f->probe_count; i++) {
-        int k;
         for (k = 0; k < FGS_FITNESS_PROBES; k++) {
             /* +0.5 undoes the half-cell shift: nearest cell, no interpolation */
             fgs_real wx = FGS_MUL(c, f->px[i][k]) - FGS_MUL(s, f->py[i][k]) + tx + FGS_ONE / 2;
             fgs_real wy = FGS_MUL(s, f->px[i][k]) + FGS_MUL(c, f->py[i][k]) + ty + FGS_ONE / 2;
-            int32_t ix, iy;
             if (wx < 0 || wy < 0) {
                 continue;
             }
-            ix = TRUNC(wx);
-            iy = TRUNC(wy);
-            if (ix < g->width && iy < g->height &&
-                tile_of(t, ix, iy, TS)[FGS_GRID_TILE_FIELD + cell_local(ix, iy)] == 255) {
+            if (cached_at(t, &tc[k], TRUNC(wx), TRUNC(wy), g->width, g->height, TS, FGS_GRID_TILE_FIELD) == 255) {
                 score -= f->opaque_penalty;
             }
         }
@@ -295,11 +357,13 @@ static uint16_t count_hits(const fgs_fitness *f, const fgs_pose *pose, uint16_t 
     const fgs_grid *g = f->grid;
     fgs_real c, s, tx, ty;
     uint16_t i, hits = 0, seen = 0;
+    tile_cache tc;
+    cache_init(&tc);
     frame(f, pose, &c, &s, &tx, &ty);
     for (i = 0; i < f->count; i++) {
         fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
         fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
-        int32_t v = field_of(f, wx, wy);
+        int32_t v = field_of(f, &tc, wx, wy);
         if (v >= MATCH_FIELD * SCALE) {
             hits++;
             seen++;
@@ -386,20 +450,21 @@ static void keep_best(const fgs_fitness_sweep_config *cfg, const fgs_pose *p, in
 HOT int32_t lattice_score(const fgs_fitness *f, fgs_real tx, fgs_real ty, int32_t to_beat, bool coarse)
 {
     const tiles t = tiles_of(f->grid);
+    const int32_t w = f->field_width, h = f->field_height;
     int32_t v = 0;
     uint16_t i;
+    tile_cache tc;
+    cache_init(&tc);
     for (i = 0; i < f->count; i++) {
         fgs_real wx = f->rx[i] + tx, wy = f->ry[i] + ty;
-        int32_t cx, cy;
+        int32_t b;
         if ((i & 3u) == 3u && v + 255 * (int32_t)(f->count - i) <= to_beat) {
             return -1;
         }
         if (wx < 0 || wy < 0) continue;
-        cx = TRUNC(wx);
-        cy = TRUNC(wy);
-        if (cx < f->field_width && cy < f->field_height) {
-            v += coarse ? plane_at(t, cx, cy, CS, FGS_GRID_TILE_CFIELD) : plane_at(t, cx, cy, TS, FGS_GRID_TILE_FIELD);
-        }
+        b = coarse ? cached_at(t, &tc, TRUNC(wx), TRUNC(wy), w, h, CS, FGS_GRID_TILE_CFIELD)
+                   : cached_at(t, &tc, TRUNC(wx), TRUNC(wy), w, h, TS, FGS_GRID_TILE_FIELD);
+        v += b > 0 ? b : 0;
     }
     return v;
 }
