@@ -68,12 +68,13 @@ HOT uint8_t plane_at(tiles t, int32_t ix, int32_t iy, int32_t sh, size_t off)
 
 /* The tile of the last read of one plane, for a run of reads that mostly
  * stay in one tile (neighbouring beams' end points): a read in it costs no
- * directory look-up and no bound check. It holds only tiles whose cells
- * all lie before the plane's last column and row (x0 + tile side <= w - 1),
- * so that every read it answers, nearest cell or bilinear block, is inside
- * the plane. x0, y0: the tile's first cell, unsigned so that an empty cache
- * (2^31) is missed by every cell. Local to one loop: the grid may change
- * between evaluations. */
+ * directory look-up and no bound check. It holds only tiles that lie
+ * wholly inside the plane (x0 + tile side <= w, likewise y): then a nearest
+ * read anywhere in the tile, and a bilinear block whose corner is not on
+ * the tile's last column or row, is inside the plane (ix <= w - 1, resp.
+ * ix + 1 <= w - 1). x0, y0: the tile's first cell, unsigned so that an
+ * empty cache (2^31) is missed by every cell. Local to one loop: the grid
+ * may change between evaluations. */
 typedef struct tile_cache {
     const uint8_t *base; /* the tile's bytes of the plane */
     uint32_t x0, y0;
@@ -94,7 +95,7 @@ HOT const uint8_t *cache_fill(tiles t, tile_cache *c, int32_t ix, int32_t iy, in
 {
     int32_t m = (1 << sh) - 1;
     const uint8_t *base = tile_of(t, ix, iy, sh) + off;
-    if ((ix | m) < w - 1 && (iy | m) < h - 1) {
+    if ((ix | m) < w && (iy | m) < h) {
         c->base = base;
         c->x0 = (uint32_t)(ix & ~m);
         c->y0 = (uint32_t)(iy & ~m);
@@ -254,26 +255,28 @@ HOT int32_t field_at(tiles g, tile_cache *c, fgs_real wx, fgs_real wy, int32_t w
     if (lx < m && ly < m) {
         /* the four corners in the cached tile (inside the plane) */
         p = c->base + ((size_t)ly << sh) + lx;
-    } else {
-        if (ix >= w - 1 || iy >= h - 1) {
-            return -1;
-        }
-        p = cache_fill(g, c, ix, iy, w, h, sh, off);
-        lx = (uint32_t)ix & m;
-        ly = (uint32_t)iy & m;
-        p += ((size_t)ly << sh) + lx;
-    }
-    if (lx != m && ly != m) {
-        /* the four corners in one tile */
         p0 = p[0];
         p1 = p[1];
         p2 = p[(size_t)1 << sh];
         p3 = p[((size_t)1 << sh) + 1u];
     } else {
+        if (ix >= w - 1 || iy >= h - 1) {
+            return -1;
+        }
+        lx = (uint32_t)ix & m;
+        ly = (uint32_t)iy & m;
+        p = cache_fill(g, c, ix, iy, w, h, sh, off) + ((size_t)ly << sh) + lx;
         p0 = p[0];
-        p1 = plane_at(g, ix + 1, iy, sh, off);
-        p2 = plane_at(g, ix, iy + 1, sh, off);
-        p3 = plane_at(g, ix + 1, iy + 1, sh, off);
+        if (lx != m && ly != m) {
+            /* the four corners in one tile */
+            p1 = p[1];
+            p2 = p[(size_t)1 << sh];
+            p3 = p[((size_t)1 << sh) + 1u];
+        } else {
+            p1 = plane_at(g, ix + 1, iy, sh, off);
+            p2 = plane_at(g, ix, iy + 1, sh, off);
+            p3 = plane_at(g, ix + 1, iy + 1, sh, off);
+        }
     }
     top = FGS_I(p0) + FGS_MUL(fx, FGS_I(p1 - p0));
     bot = FGS_I(p2) + FGS_MUL(fx, FGS_I(p3 - p2));
@@ -325,21 +328,22 @@ int32_t fgs_fitness_eval(const fgs_fitness *f, const fgs_pose *pose)
     uint16_t i;
     int k;
     const tiles t = tiles_of(g);
-    tile_cache tc[FGS_FITNESS_PROBES]; /* one per probe of a beam: mid-beams, near-ends */
+    const int32_t w = g->width, h = g->height;
     frame(f, pose, &c, &s, &tx, &ty);
     score = f->coarse ? end_points(f, c, s, tx, ty, true) : end_points(f, c, s, tx, ty, false);
+    /* one pass per probe of a beam (mid-beams, then near-ends), each with its
+     * tile cache: the points of one pass lie along the scan */
     for (k = 0; k < FGS_FITNESS_PROBES; k++) {
-        cache_init(&tc[k]);
-    }
-    for (i = 0; i < f->probe_count; i++) {
-        for (k = 0; k < FGS_FITNESS_PROBES; k++) {
+        tile_cache tc;
+        cache_init(&tc);
+        for (i = 0; i < f->probe_count; i++) {
             /* +0.5 undoes the half-cell shift: nearest cell, no interpolation */
             fgs_real wx = FGS_MUL(c, f->px[i][k]) - FGS_MUL(s, f->py[i][k]) + tx + FGS_ONE / 2;
             fgs_real wy = FGS_MUL(s, f->px[i][k]) + FGS_MUL(c, f->py[i][k]) + ty + FGS_ONE / 2;
             if (wx < 0 || wy < 0) {
                 continue;
             }
-            if (cached_at(t, &tc[k], TRUNC(wx), TRUNC(wy), g->width, g->height, TS, FGS_GRID_TILE_FIELD) == 255) {
+            if (cached_at(t, &tc, TRUNC(wx), TRUNC(wy), w, h, TS, FGS_GRID_TILE_FIELD) == 255) {
                 score -= f->opaque_penalty;
             }
         }
