@@ -262,6 +262,191 @@ static void test_a_pose_seeing_through_a_wall_scores_lower(void **state)
     assert_true(fgs_fitness_eval(&fit, &behind) < fgs_fitness_eval(&fit, &beside));
 }
 
+/* ---- reads through the tiles: the fitness equals one computed cell by cell --------------- */
+/* The fitness' arithmetic, with every map read through the grid's public
+ * accessors (fgs_grid_field, fgs_grid_get, fgs_grid_coarse_field): the
+ * evaluation's tile cache, directory reads and bound checks must give the
+ * same numbers, bit for bit, near tile borders and the map's edges. */
+#if FGS_FIXED
+#define REF_TRUNC(v) ((int32_t)((v) >> 16))
+#define REF_FRAC(v) ((v) & 0xFFFF)
+#else
+#define REF_TRUNC(v) ((int32_t)(v))
+#define REF_FRAC(v) ((v) - (fgs_real)(int32_t)(v))
+#endif
+#define REF_SCALE 16
+
+static int32_t ref_plane(const fgs_fitness *f, int32_t x, int32_t y)
+{
+    return f->coarse ? fgs_grid_coarse_field(f->grid, x, y) : fgs_grid_field(f->grid, x, y);
+}
+
+static int32_t ref_field(const fgs_fitness *f, fgs_real wx, fgs_real wy)
+{
+    int32_t ix, iy, p0, p1, p2, p3;
+    fgs_real fx, fy, top, bot, v;
+    if (wx < 0 || wy < 0) return -1;
+    ix = REF_TRUNC(wx);
+    iy = REF_TRUNC(wy);
+    if (ix >= f->field_width - 1 || iy >= f->field_height - 1) return -1;
+    fx = REF_FRAC(wx);
+    fy = REF_FRAC(wy);
+    p0 = ref_plane(f, ix, iy);
+    p1 = ref_plane(f, ix + 1, iy);
+    p2 = ref_plane(f, ix, iy + 1);
+    p3 = ref_plane(f, ix + 1, iy + 1);
+    top = FGS_I(p0) + FGS_MUL(fx, FGS_I(p1 - p0));
+    bot = FGS_I(p2) + FGS_MUL(fx, FGS_I(p3 - p2));
+    v = top + FGS_MUL(fy, bot - top);
+    return REF_TRUNC(v * REF_SCALE);
+}
+
+static void ref_frame(const fgs_fitness *f, const fgs_pose *pose, fgs_real *c, fgs_real *s, fgs_real *tx,
+                      fgs_real *ty)
+{
+    fgs_real inv_res = FGS_DIV(FGS_ONE, f->cell_m);
+    *c = fgs_cos(pose->theta);
+    *s = fgs_sin(pose->theta);
+    *tx = fgs_grid_cell_coord(pose->x, f->grid->origin_x, inv_res) - FGS_ONE / 2;
+    *ty = fgs_grid_cell_coord(pose->y, f->grid->origin_y, inv_res) - FGS_ONE / 2;
+}
+
+/* fgs_fitness_eval without a motion prior; *hits: end points on structure
+ * (fgs_fitness_match's count). */
+static int32_t ref_eval(const fgs_fitness *f, const fgs_pose *pose, uint16_t *hits)
+{
+    const fgs_grid *g = f->grid;
+    fgs_real c, s, tx, ty;
+    int32_t score = 0;
+    uint16_t i;
+    int k;
+    *hits = 0;
+    ref_frame(f, pose, &c, &s, &tx, &ty);
+    for (i = 0; i < f->count; i++) {
+        fgs_real wx = FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i]) + tx;
+        fgs_real wy = FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i]) + ty;
+        int32_t v = ref_field(f, wx, wy);
+        *hits = (uint16_t)(*hits + (v >= 100 * REF_SCALE));
+        if (v > 0) {
+            score += v;
+        } else if (v == 0 && !f->coarse) {
+            uint8_t n = fgs_grid_get(g, REF_TRUNC(wx), REF_TRUNC(wy));
+            if (n != 0 && n <= FGS_GRID_FREE_MAX) score -= f->free_penalty;
+        }
+    }
+    for (i = 0; i < f->probe_count; i++) {
+        for (k = 0; k < FGS_FITNESS_PROBES; k++) {
+            fgs_real wx = FGS_MUL(c, f->px[i][k]) - FGS_MUL(s, f->py[i][k]) + tx + FGS_ONE / 2;
+            fgs_real wy = FGS_MUL(s, f->px[i][k]) + FGS_MUL(c, f->py[i][k]) + ty + FGS_ONE / 2;
+            if (wx < 0 || wy < 0) continue;
+            if (REF_TRUNC(wx) < g->width && REF_TRUNC(wy) < g->height &&
+                fgs_grid_field(g, REF_TRUNC(wx), REF_TRUNC(wy)) == 255) {
+                score -= f->opaque_penalty;
+            }
+        }
+    }
+    return score;
+}
+
+/* The sweep's score of a pose it returned (nearest cell of its plane). */
+static int32_t ref_lattice(const fgs_fitness *f, const fgs_pose *p)
+{
+    fgs_real inv_res = FGS_DIV(FGS_ONE, f->cell_m), c = fgs_cos(p->theta), s = fgs_sin(p->theta);
+    fgs_real tx = fgs_grid_cell_coord(p->x, f->grid->origin_x, inv_res);
+    fgs_real ty = fgs_grid_cell_coord(p->y, f->grid->origin_y, inv_res);
+    int32_t v = 0;
+    uint16_t i;
+    for (i = 0; i < f->count; i++) {
+        fgs_real wx = (FGS_MUL(c, f->ex[i]) - FGS_MUL(s, f->ey[i])) + tx;
+        fgs_real wy = (FGS_MUL(s, f->ex[i]) + FGS_MUL(c, f->ey[i])) + ty;
+        if (wx < 0 || wy < 0) continue;
+        if (REF_TRUNC(wx) < f->field_width && REF_TRUNC(wy) < f->field_height) {
+            v += ref_plane(f, REF_TRUNC(wx), REF_TRUNC(wy));
+        }
+    }
+    return v;
+}
+
+static void test_reads_through_tiles_equal_cell_by_cell_reads(void **state)
+{
+    /* 200 x 150 cells (3.1 x 2.3 tiles: the last column and row of tiles
+     * cut by the map's edge), 5 of the 12 tiles with a slot: end points
+     * fall on tile borders, in tiles without a slot and off the map */
+    enum { W = 200, H = 150, TILES = 5 };
+    size_t bytes = fgs_grid_tiled_bytes_needed(W, H, TILES);
+    uint8_t *buf = calloc(1, bytes);
+    fgs_grid *g = calloc(1, sizeof *g);
+    fgs_fitness *fine = calloc(1, sizeof *fine), *coarse = calloc(1, sizeof *coarse);
+    fgs_pose origin = {0, 0, 0};
+    fgs_rng rng;
+    int i, checked = 0, scored = 0;
+    uint16_t b;
+    (void)state;
+    assert_non_null(buf);
+    assert_non_null(g);
+    assert_non_null(fine);
+    assert_non_null(coarse);
+    assert_int_equal(fgs_grid_init_tiled_zeroed(g, buf, bytes, W, H, TILES, FGS_R(0.05), &origin), FGS_OK);
+    fgs_rng_seed(&rng, 7u);
+    for (i = 0; i < 4000; i++) { /* walls and free cells at random; off the pool: FGS_ERR_FULL */
+        int32_t x = (int32_t)(fgs_rng_next(&rng) % W), y = (int32_t)(fgs_rng_next(&rng) % H);
+        (void)fgs_grid_set(g, x, y, (fgs_rng_next(&rng) & 1u) ? 15 : 1);
+    }
+    assert_true(g->tiles_full > 0);
+    assert_true(g->occupied > 500);
+    assert_int_equal(fgs_scan_init(&scan, 181, FGS_DEG(-90.0), FGS_DEG(1.0), FGS_R(20.0)), FGS_OK);
+    for (b = 0; b < scan.count; b++) {
+        scan.range_mm[b] = (b % 17 == 5) ? FGS_RANGE_NONE : (uint16_t)(300u + fgs_rng_next(&rng) % 9000u);
+    }
+    assert_int_equal(fgs_fitness_prepare(fine, g, &scan, 1), FGS_OK);
+    assert_int_equal(fgs_fitness_prepare_coarse(coarse, g, &scan, 1), FGS_OK);
+    assert_true(fine->probe_count > 10);
+    for (i = 0; i < 3000; i++) {
+        fgs_pose p;
+        uint16_t hits, ref_hits;
+        int32_t want, got;
+        /* the map is 10 x 7.5 m: poses from 1 m outside it to 1 m beyond */
+        p.x = FGS_FROM_DOUBLE(-1.0 + 12.0 * (double)(fgs_rng_next(&rng) % 100000u) / 100000.0);
+        p.y = FGS_FROM_DOUBLE(-1.0 + 9.5 * (double)(fgs_rng_next(&rng) % 100000u) / 100000.0);
+        p.theta = FGS_FROM_DOUBLE(-3.14159 + 6.28318 * (double)(fgs_rng_next(&rng) % 100000u) / 100000.0);
+        want = ref_eval(fine, &p, &ref_hits);
+        got = fgs_fitness_eval(fine, &p);
+        assert_int_equal(got, want);
+        hits = (uint16_t)FGS_TO_INT(FGS_MUL(fgs_fitness_match(fine, &p), FGS_I(fine->count)) + FGS_ONE / 2);
+        assert_int_equal(hits, ref_hits);
+        assert_int_equal(fgs_fitness_eval(coarse, &p), ref_eval(coarse, &p, &hits));
+        scored += want != 0;
+        checked++;
+    }
+    assert_true(scored > checked / 2);
+    {
+        /* the sweep's scores, on both planes, around a pose near a corner */
+        fgs_fitness_sweep_config sw;
+        fgs_pose centre = {FGS_R(9.6), FGS_R(7.2), FGS_R(0.3)}, best[16];
+        int32_t bf[16];
+        size_t n = 0, j;
+        fgs_fitness *fs[2];
+        int pl;
+        fs[0] = fine;
+        fs[1] = coarse;
+        sw.radius_m = FGS_R(1.0);
+        sw.half_angle_rad = FGS_PI;
+        sw.angle_step_rad = FGS_DEG(10.0);
+        for (pl = 0; pl < 2; pl++) {
+            sw.step_m = fs[pl]->cell_m;
+            assert_int_equal(fgs_fitness_sweep(fs[pl], &centre, &sw, best, bf, 16, &n), FGS_OK);
+            assert_int_equal(n, 16);
+            for (j = 0; j < n; j++) {
+                assert_int_equal(bf[j], ref_lattice(fs[pl], &best[j]));
+            }
+        }
+    }
+    free(coarse);
+    free(fine);
+    free(g);
+    free(buf);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -274,6 +459,7 @@ int main(void)
         cmocka_unit_test(test_known_match_judges_the_known_half),
         cmocka_unit_test(test_sweep_keeps_basins_best_first),
         cmocka_unit_test(test_a_pose_seeing_through_a_wall_scores_lower),
+        cmocka_unit_test(test_reads_through_tiles_equal_cell_by_cell_reads),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
