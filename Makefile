@@ -71,6 +71,11 @@ export FGS_BIN_DIR ?= $(BUILD)/bin
 
 FGS_WARN   := -std=c99 -Wall -Wextra -Werror -pedantic
 FGS_CFLAGS := $(FGS_WARN) $(FGS_CONF_CFLAGS) -Iinclude -MMD -MP
+# The libraries (src/, port/) export only what FGS_API marks (common.h):
+# every other external symbol is hidden, so a shared build exports the API
+# and nothing else, and the static archives' objects carry the same mark
+# (tests/check_api.sh checks both).
+FGS_LIB_CFLAGS := -fvisibility=hidden
 # 64-bit file offsets on 32-bit targets too: logs past 2 GiB, and readdir()
 # on filesystems with 64-bit directory cookies
 HOST_CFLAGS := $(FGS_CFLAGS) -D_POSIX_C_SOURCE=200809L -D_FILE_OFFSET_BITS=64 -Itools/lib -Iport
@@ -100,21 +105,23 @@ PORTLIB   := $(BUILD)/libfgslam-port.a
 TOOLLIB   := $(BUILD)/libfgstools.a
 HOSTLIBS  := $(TOOLLIB) $(PORTLIB) $(LIB)
 
-.PHONY: all lib tools tests test bench bench-spread demo install clean size stack check-core
+.PHONY: all lib portlib tools tests test check-api bench bench-spread demo install install-core install-port clean size stack check-core
 .SECONDARY:
 all: lib tools
 
 lib: $(LIB)
+portlib: $(PORTLIB)
 tools: $(TOOLS)
 tests: $(TESTS)
 
-$(BUILD)/obj/src/%.o: src/%.c
+# the libraries' objects also depend on this file: their flags (visibility) live here
+$(BUILD)/obj/src/%.o: src/%.c Makefile
 	@mkdir -p $(dir $@)
-	$(CC) $(FGS_CFLAGS) $(CFLAGS) -c $< -o $@
+	$(CC) $(FGS_CFLAGS) $(FGS_LIB_CFLAGS) $(CFLAGS) -c $< -o $@
 
-$(BUILD)/obj/port/%.o: port/%.c
+$(BUILD)/obj/port/%.o: port/%.c Makefile
 	@mkdir -p $(dir $@)
-	$(CC) $(HOST_CFLAGS) $(DEP_CFLAGS) $(CFLAGS) -c $< -o $@
+	$(CC) $(HOST_CFLAGS) $(FGS_LIB_CFLAGS) $(DEP_CFLAGS) $(CFLAGS) -c $< -o $@
 
 $(BUILD)/obj/tools/%.o: tools/%.c
 	@mkdir -p $(dir $@)
@@ -145,8 +152,13 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(TSUP_OBJ) $(HOSTLIBS)
 	$(CC) $(CFLAGS) $(LDFLAGS) $< $(TSUP_OBJ) $(HOSTLIBS) $(DEP_LIBS) $(TEST_LIBS) -o $@
 
 # The test runner prints each cmocka summary and one closing line.
-test: $(TESTS) $(TOOLS) $(if $(EMU),$(TOOLS:$(BUILD)/bin/%=$(FGS_EMU_BIN)/%))
+test: $(TESTS) $(TOOLS) $(if $(EMU),$(TOOLS:$(BUILD)/bin/%=$(FGS_EMU_BIN)/%)) check-api
 	@FGS_TEST_RUNNER="$(EMU)" CC="$(CC)" sh tests/run.sh $(TESTS)
+
+# Each library exports its FGS_API functions and nothing else (static
+# archives and a -shared build of the core): tests/check_api.py.
+check-api: $(LIB) $(PORTLIB)
+	@python3 tests/check_api.py $(BUILD) --cc "$(CC)" --cflags "$(FGS_WARN) $(FGS_CONF_CFLAGS) -O2"
 
 ifneq ($(EMU),)
 $(FGS_EMU_BIN)/%: $(BUILD)/bin/%
