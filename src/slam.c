@@ -636,3 +636,19 @@ fgs_result fgs_slam_set_surface(fgs_slam *s, fgs_real surface)
     }
     return fgs_predictor_set_surface(&s->predictor, surface);
 }
+
+void fgs_slam_get_stats(const fgs_slam *s, fgs_slam_stats *out)
+{
+    out->scans = s->scans;
+    out->rejected = s->rejected;
+    out->keyframes = fgs_kf_count(&s->kf);
+    out->keyframe_capacity = s->kf.capacity;
+    out->keyframes_thinned = s->kf.thinned;
+    out->keyframes_refused = s->kf_refused;
+    out->map_tiles = s->grid.tiles;
+    out->map_tiles_used = s->grid.tiles_used;
+    out->map_writes_dropped = s->grid.tiles_full;
+    out->loop = s->loop.stats;
+}
+
+fgs_predictor *fgs_slam_predictor(fgs_slam *s) { return &s->predictor; }

@@ -10,6 +10,7 @@
 
 #include "fgslam/slam.h"
 #include "loopdiag.h"
+#include "slam_internal.h"
 #include "synth.h"
 
 #define MAX_STEPS 700
@@ -119,7 +120,7 @@ static void move(walker *w, double ds, double dth)
     assert_int_equal(fgs_slam_update(&slam, &odom, &scan, NULL), FGS_OK);
     if (steps > 0 && fgs_slam_last_step(&slam)->match == 0) {
         blind++; /* every synthetic scan sees walls the map holds */
-        if (getenv("FGS_TEST_VERBOSE")) print_message("blind scan %d, phase %d\n", steps, (int)slam.loop.phase);
+        if (getenv("FGS_TEST_VERBOSE")) print_message("blind scan %d, phase %d\n", steps, (int)slam_loop_phase(&slam));
     }
     e = loopdiag_event(&slam);
     if (e != NULL && e->verdict == FGS_LOOP_ACCEPTED && accepted_n < 16) {
@@ -128,8 +129,8 @@ static void move(walker *w, double ds, double dth)
     if (e != NULL && e->verdict != FGS_LOOP_ACCEPTED && e->matched_id < (uint32_t)steps && getenv("FGS_TEST_VERBOSE")) {
         /* what the correction should have been: the old keyframe's pose (+)
          * the true relative motion (after an acceptance the poses move) */
-        fgs_pose o = fgs_slam_keyframe(&slam, fgs_kf_find(&slam.kf, e->matched_id))->pose;
-        fgs_pose now = fgs_slam_keyframe(&slam, fgs_kf_find(&slam.kf, e->scan_id))->pose, rel, want, corr;
+        fgs_pose o = fgs_slam_keyframe(&slam, fgs_kf_find(slam_kf_store(&slam), e->matched_id))->pose;
+        fgs_pose now = fgs_slam_keyframe(&slam, fgs_kf_find(slam_kf_store(&slam), e->scan_id))->pose, rel, want, corr;
         const double *t = truth[e->matched_id];
         double dx = w->tx - t[0], dy = w->ty - t[1], c0 = cos(t[2]), s0 = sin(t[2]);
         rel.x = FGS_FROM_DOUBLE(c0 * dx + s0 * dy);
@@ -252,13 +253,13 @@ static void finish_run(const char *name, outcome *o)
     revisit_error(60, &o->worst_m, &o->worst_deg, &pairs);
     o->mean_m = mean_m;
     o->mean_deg = mean_deg;
-    o->accepted = (unsigned)slam.loop.stats.accepted;
-    o->corrections = (unsigned)slam.loop.stats.corrections;
+    o->accepted = (unsigned)slam_stats(&slam).loop.accepted;
+    o->corrections = (unsigned)slam_stats(&slam).loop.corrections;
     o->blind = (unsigned)blind;
     print_message("%s, seed %u: %d revisit pairs, mean %.3f m %.2f deg, worst %.3f m %.2f deg; loops accepted %u, "
                   "corrections %u\n",
                   name, (unsigned)run_seed, pairs, mean_m, mean_deg, o->worst_m, o->worst_deg, o->accepted,
-                  (unsigned)slam.loop.stats.corrections);
+                  (unsigned)slam_stats(&slam).loop.corrections);
     assert_true(pairs > 0);
 }
 
@@ -344,9 +345,9 @@ static void test_small_store_keeps_the_first_room_and_closes(void **state)
         square_run(&o[i]);
         share = first_room_share();
         print_message("small store, seed %u: %u keyframes kept, %u thinned, %u refused; first room %.3f mapped\n",
-                      (unsigned)run_seed, (unsigned)fgs_slam_keyframe_count(&slam), (unsigned)slam.kf.thinned,
-                      (unsigned)slam.kf_refused, share);
-        assert_true(slam.kf.thinned > 0);
+                      (unsigned)run_seed, (unsigned)fgs_slam_keyframe_count(&slam), (unsigned)slam_stats(&slam).keyframes_thinned,
+                      (unsigned)slam_stats(&slam).keyframes_refused, share);
+        assert_true(slam_stats(&slam).keyframes_thinned > 0);
         assert_true(fgs_slam_keyframe_count(&slam) <= 80);
         assert_int_equal(fgs_slam_keyframe(&slam, 0)->id, 0);
         assert_true(share >= 0.9);
@@ -454,16 +455,16 @@ static void test_featureless_corridor_does_not_close_falsely(void **state)
     run(&w, 60, 0.4, 0);
     fgs_slam_finish(&slam);
     print_message("corridor: candidates %u, accepted %u, corrections %u, ambiguous %u, weak %u\n",
-                  (unsigned)slam.loop.stats.candidates, (unsigned)slam.loop.stats.accepted,
-                  (unsigned)slam.loop.stats.corrections, (unsigned)slam.loop.stats.rejected_ambiguous,
-                  (unsigned)slam.loop.stats.rejected_weak);
+                  (unsigned)slam_stats(&slam).loop.candidates, (unsigned)slam_stats(&slam).loop.accepted,
+                  (unsigned)slam_stats(&slam).loop.corrections, (unsigned)slam_stats(&slam).loop.rejected_ambiguous,
+                  (unsigned)slam_stats(&slam).loop.rejected_weak);
     range_m = 25;
     map_cells = 800;
     assert_int_equal(blind, 0);
-    assert_int_equal(slam.loop.stats.corrections, 0);
-    for (i = 0; i < slam.loop.graph.count; i++) {
+    assert_int_equal(slam_stats(&slam).loop.corrections, 0);
+    for (i = 0; i < slam_loop_graph(&slam)->count; i++) {
         /* an accepted edge may only confirm the poses as they are */
-        const fgs_graph_edge *e = &slam.loop.graph.edge[i];
+        const fgs_graph_edge *e = &slam_loop_graph(&slam)->edge[i];
         (void)e;
     }
 }
@@ -502,11 +503,11 @@ static void test_corridor_candidates_are_refused_before_the_search(void **state)
     range_m = 25;
     map_cells = 800;
     print_message("corridor: %u candidates, %u refused as ambiguous, %d other verdicts\n",
-                  (unsigned)slam.loop.stats.candidates, (unsigned)slam.loop.stats.rejected_ambiguous,
+                  (unsigned)slam_stats(&slam).loop.candidates, (unsigned)slam_stats(&slam).loop.rejected_ambiguous,
                   corridor_searched);
-    assert_true(slam.loop.stats.candidates >= 3);
+    assert_true(slam_stats(&slam).loop.candidates >= 3);
     assert_int_equal(corridor_searched, 0);
-    assert_int_equal(slam.loop.stats.rejected_ambiguous, slam.loop.stats.candidates);
+    assert_int_equal(slam_stats(&slam).loop.rejected_ambiguous, slam_stats(&slam).loop.candidates);
 }
 
 int main(void)

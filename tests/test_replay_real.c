@@ -13,6 +13,7 @@
 #include "carmen.h"
 #include "fgslam/slam.h"
 #include "loopdiag.h"
+#include "slam_internal.h"
 
 #define SCANS 150
 #define LOOP_SCANS 275 /* ACES: back at the start after ~250 scans */
@@ -262,7 +263,7 @@ static void test_loop_closure_on_the_real_aces_loop(void **state)
         assert_true(kf_share_worst >= 0.5);
         print_message("ACES %d scans, seed %u: revisit error %.4f m with loops (%u loops accepted, %u snaps), %.4f m "
                       "without\n",
-                      LOOP_SCANS, (unsigned)ga_seed, with[i], (unsigned)slam.loop.stats.accepted, snapped, without[i]);
+                      LOOP_SCANS, (unsigned)ga_seed, with[i], (unsigned)slam_stats(&slam).loop.accepted, snapped, without[i]);
         if (snapped > 0) {
             /* the same run with the jump left in the chain: a kink there */
             int k = snap_scan;

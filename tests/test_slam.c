@@ -9,6 +9,7 @@
 #include <cmocka.h>
 
 #include "fgslam/slam.h"
+#include "slam_internal.h"
 #include "synth.h"
 
 static fgs_slam slam;
@@ -120,7 +121,7 @@ static void test_registration_beats_drifting_odometry(void **state)
     run_walk(181, &pe, &ae, &oe);
     assert_true(pe < 0.06);
     assert_true(ae < 1.0);
-    assert_int_equal(slam.scans, 1 + 2 * (15 + 3) + 2 * (8 + 3));
+    assert_int_equal(slam_stats(&slam).scans, 1 + 2 * (15 + 3) + 2 * (8 + 3));
     /* 0.3 m steps: a keyframe every other step or so (0.5 m / 15 deg) */
     assert_true(fgs_slam_keyframe_count(&slam) >= 20 && fgs_slam_keyframe_count(&slam) <= 40);
 }
@@ -314,26 +315,26 @@ static void test_absurd_odometry_is_rejected_and_map_kept(void **state)
     step(&w, 0.3, 0.1);
     assert_int_equal(feed(&w, 181, 2000000), FGS_OK);
     copy = malloc(gbytes);
-    memcpy(copy, slam.grid.mem, gbytes);
+    memcpy(copy, fgs_slam_map(&slam)->mem, gbytes);
     synth_scan(&world, 0, 0, 0, 181, 30, 0, 1, &scan);
     assert_int_equal(fgs_slam_update(&slam, &jump, &scan, NULL), FGS_ERR_RANGE);
     jump.x = FGS_FROM_DOUBLE(NAN);
     assert_int_equal(fgs_slam_update(&slam, &jump, &scan, NULL), FGS_ERR_RANGE);
-    assert_memory_equal(copy, slam.grid.mem, gbytes);
-    assert_int_equal(slam.scans, 2);
+    assert_memory_equal(copy, fgs_slam_map(&slam)->mem, gbytes);
+    assert_int_equal(slam_stats(&slam).scans, 2);
     free(copy);
     /* a spike: the next reading near the old odometry goes on from it */
     step(&w, 0.3, 0.1);
     assert_int_equal(feed(&w, 181, 3000000), FGS_OK);
-    assert_int_equal(slam.scans, 3);
+    assert_int_equal(slam_stats(&slam).scans, 3);
     /* a reset: two readings near the jumped value; the second re-anchors */
     w.ox += 4000.0;
     step(&w, 0.2, 0.0);
     assert_int_equal(feed(&w, 181, 4000000), FGS_ERR_RANGE);
     step(&w, 0.2, 0.0);
     assert_int_equal(feed(&w, 181, 5000000), FGS_OK);
-    assert_int_equal(slam.scans, 4);
-    assert_int_equal(slam.rejected, 3);
+    assert_int_equal(slam_stats(&slam).scans, 4);
+    assert_int_equal(slam_stats(&slam).rejected, 3);
 }
 
 /* Keyframes by motion: 0.1 m steps make a keyframe about every fifth scan;
@@ -387,12 +388,12 @@ static void test_full_store_thins_and_never_overwrites(void **state)
     }
     n = fgs_slam_keyframe_count(&slam);
     print_message("60 scans, store of 16: %u keyframes, %u thinned, %u refused\n", (unsigned)n,
-                  (unsigned)slam.kf.thinned, (unsigned)slam.kf_refused);
+                  (unsigned)slam_stats(&slam).keyframes_thinned, (unsigned)slam_stats(&slam).keyframes_refused);
     assert_true(n <= 16);
-    assert_true(slam.kf.thinned > 0);
+    assert_true(slam_stats(&slam).keyframes_thinned > 0);
     assert_int_equal(fgs_slam_keyframe(&slam, 0)->id, 0);
-    assert_int_equal(fgs_slam_keyframe(&slam, n - 1)->id, slam.last_kf_id);
-    assert_true(slam.last_kf_id >= 50); /* keyframes went on being added */
+    assert_int_equal(fgs_slam_keyframe(&slam, n - 1)->id, slam_last_kf_id(&slam));
+    assert_true(slam_last_kf_id(&slam) >= 50); /* keyframes went on being added */
 }
 
 static void test_init_checks_buffer_and_config(void **state)

@@ -368,6 +368,7 @@ int main(int argc, char **argv)
     fgs_carmen_reader *reader = NULL;
     fgs_carmen_record *rec = NULL;
     fgs_slam_config scfg;
+    fgs_slam_stats st;
     fgs_export_file stats, loops;
     bool loops_open = false;
     void *mem = NULL;
@@ -442,7 +443,7 @@ int main(int argc, char **argv)
             free(mem);
             return EXIT_INPUT;
         }
-        if (fgs_predictor_set_engine(&slam.predictor, &model) != FGS_OK) {
+        if (fgs_predictor_set_engine(fgs_slam_predictor(&slam), &model) != FGS_OK) {
             fprintf(stderr, "fgslam-replay: %s is no Fuzzy Predictor model (variable names: predictor.h)\n", o.fis);
             free(mem);
             return EXIT_INPUT;
@@ -568,14 +569,15 @@ int main(int argc, char **argv)
     if (!o.quiet && nrows >= PROGRESS_EVERY) {
         fputc('\n', stderr);
     }
-    if (fgs_slam_map(&slam)->tiles_full > 0) {
+    fgs_slam_get_stats(&slam, &st);
+    if (st.map_writes_dropped > 0) {
         fprintf(stderr, "fgslam-replay: warning: the map ran out of tiles (%lu of %lu taken), %lu writes dropped: "
-                "part of what was seen is not in the map (--map-tiles)\n", (unsigned long)fgs_slam_map(&slam)->tiles_used,
-                (unsigned long)fgs_slam_map(&slam)->tiles, (unsigned long)fgs_slam_map(&slam)->tiles_full);
+                "part of what was seen is not in the map (--map-tiles)\n", (unsigned long)st.map_tiles_used,
+                (unsigned long)st.map_tiles, (unsigned long)st.map_writes_dropped);
     } else if (!o.quiet) {
         fprintf(stderr, "fgslam-replay: map: %lu of %lu tiles taken (%.1f MiB)\n",
-                (unsigned long)fgs_slam_map(&slam)->tiles_used, (unsigned long)fgs_slam_map(&slam)->tiles,
-                fgs_slam_map(&slam)->tiles_used * (double)FGS_GRID_TILE_BYTES / 1048576.0);
+                (unsigned long)st.map_tiles_used, (unsigned long)st.map_tiles,
+                st.map_tiles_used * (double)FGS_GRID_TILE_BYTES / 1048576.0);
     }
     if (stale_stamps > 0) {
         fprintf(stderr, "fgslam-replay: %lu scans have a timestamp not after the previous one\n", stale_stamps);
@@ -583,11 +585,12 @@ int main(int argc, char **argv)
     if (malformed > MAX_WARNINGS) {
         fprintf(stderr, "fgslam-replay: %lu malformed lines in all\n", malformed);
     }
-    if (slam.kf.thinned > 0 || slam.kf_refused > 0) {
+    if (st.keyframes_thinned > 0 || st.keyframes_refused > 0) {
         fprintf(stderr,
                 "fgslam-replay: keyframe store full (%lu): %lu covered keyframes thinned, %lu not stored "
                 "(--keyframes N for more)\n",
-                (unsigned long)slam.kf.capacity, (unsigned long)slam.kf.thinned, (unsigned long)slam.kf_refused);
+                (unsigned long)st.keyframe_capacity, (unsigned long)st.keyframes_thinned,
+                (unsigned long)st.keyframes_refused);
     }
     if (lasers == 0) {
         fprintf(stderr, "fgslam-replay: %s has no laser scans (FLASER / ROBOTLASER1)\n", o.log);

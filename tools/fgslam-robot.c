@@ -284,6 +284,7 @@ static void usage(void)
 int main(int argc, char **argv)
 {
     fgs_slam_config scfg;
+    fgs_slam_stats st;
     size_t bytes, gray_bytes;
     int i;
     struct sigaction sa;
@@ -348,7 +349,7 @@ int main(int argc, char **argv)
             fgs_clock_log("%s", ferr);
             return 1;
         }
-        if (fgs_predictor_set_engine(&slam.predictor, &model) != FGS_OK) {
+        if (fgs_predictor_set_engine(fgs_slam_predictor(&slam), &model) != FGS_OK) {
             fgs_clock_log("%s is no Fuzzy Predictor model (variable names: predictor.h)", cfg.fis);
             return 1;
         }
@@ -438,13 +439,15 @@ int main(int argc, char **argv)
         fgs_slam_finish(&slam); /* a correction under way: finish the map first */
         fgs_rsave_all(&saver, &slam, (uint32_t)keyframes_done, "exit");
     }
-    if (fgs_slam_map(&slam)->tiles_full > 0) {
+    fgs_slam_get_stats(&slam, &st);
+    if (st.map_writes_dropped > 0) {
         fgs_clock_log("warning: the map's %lu tiles ran out: %lu cell writes dropped (map_cells, or more memory)",
-                      (unsigned long)fgs_slam_map(&slam)->tiles, (unsigned long)fgs_slam_map(&slam)->tiles_full);
+                      (unsigned long)st.map_tiles, (unsigned long)st.map_writes_dropped);
     }
-    if (slam.kf.thinned > 0 || slam.kf_refused > 0) {
+    if (st.keyframes_thinned > 0 || st.keyframes_refused > 0) {
         fgs_clock_log("warning: keyframe store full (%lu): %lu covered keyframes thinned, %lu not stored (keyframes N)",
-                      (unsigned long)slam.kf.capacity, (unsigned long)slam.kf.thinned, (unsigned long)slam.kf_refused);
+                      (unsigned long)st.keyframe_capacity, (unsigned long)st.keyframes_thinned,
+                      (unsigned long)st.keyframes_refused);
     }
     fgs_rlms_close(&lms);
     fgs_rpio_close(&pio);

@@ -40,9 +40,7 @@
 #define FGS_SLAM_H
 
 #include "common.h"
-#include "fitness.h"
 #include "ga.h"
-#include "graph.h"
 #include "grid.h"
 #include "keyframes.h"
 #include "loop.h"
@@ -126,64 +124,26 @@ typedef struct fgs_slam_step_info {
     fgs_loop_event loop;        /* loop closure this scan */
 } fgs_slam_step_info;
 
-#define FGS_LOOP_MAP_BYTES FGS_GRID_BYTES(FGS_LOOP_MAP_CELLS, FGS_LOOP_MAP_CELLS)
+/* Counters since fgs_slam_init (fgs_slam_get_stats). */
+typedef struct fgs_slam_stats {
+    uint32_t scans;             /* updates accepted */
+    uint32_t rejected;          /* updates refused for absurd odometry (FGS_ERR_RANGE) */
+    uint32_t keyframes;         /* keyframes in the store now (fgs_slam_keyframe_count) ... */
+    uint32_t keyframe_capacity; /* ... of cfg.keyframes */
+    uint32_t keyframes_thinned; /* dropped from the full store as covered by others (keyframes.h) */
+    uint32_t keyframes_refused; /* not stored: the store was full and nothing in it was covered */
+    uint32_t map_tiles;         /* tile slots of the map (cfg.map_tiles, cut to the extent) ... */
+    uint32_t map_tiles_used;    /* ... taken */
+    uint32_t map_writes_dropped; /* cell and field writes dropped for want of a tile slot */
+    fgs_loop_stats loop;        /* loop candidates, verdicts and corrections (loop.h) */
+} fgs_slam_stats;
 
-typedef enum fgs_loop_phase {
-    FGS_LOOP_IDLE = 0,
-    FGS_LOOP_RELAX = 1,
-    FGS_LOOP_BACKWARD = 2,
-    FGS_LOOP_REBUILD = 3
-} fgs_loop_phase;
-
-/* Loop-closure state, see loop.h. */
-typedef struct fgs_slam_loop {
-    fgs_graph graph;
-    fgs_graph_nodes nodes;      /* relaxation work copy of the keyframe poses (caller's buffer) */
-    fgs_fitness fitness;        /* the loop's own fitness objects: the registration's stay as they were */
-    fgs_fitness coarse;
-    fgs_pose samples[FGS_GA_MAX_POP];
-    fgs_loop_phase phase;
-    uint16_t sweeps_left;
-    uint32_t cursor;            /* backward correction position (node index) */
-    uint32_t loop_from;         /* node indices of the loop being corrected */
-    uint32_t loop_to;
-    uint32_t rebuild_next;      /* next keyframe index the rebuild's pass looks at (FGS_KF_NONE: done) */
-    bool pending;
-    uint32_t pending_scan;
-    uint32_t pending_match;
-    fgs_pose pending_correction;
-    uint32_t last_verify;       /* keyframes_seen at the last verification */
-    uint32_t keyframes_seen;    /* keyframes since init */
-    fgs_loop_stats stats;
-} fgs_slam_loop;
-
-typedef struct fgs_slam {
-    fgs_slam_config cfg;
-    fgs_grid grid;
-    fgs_predictor predictor;
-    fgs_fitness fitness;
-    fgs_fitness coarse;         /* few beams, for the recovery search */
-    fgs_ga_workspace ga;
-    fgs_rng rng;
-    fgs_pose samples[FGS_GA_MAX_POP];
-    fgs_kf_store kf;            /* every keyframe, inside the caller's buffer */
-    uint32_t kf_refused;        /* keyframes not stored: the store was full and nothing in it covered */
-    uint32_t last_kf_id;        /* the newest keyframe's id (the anchor of the scans after it) */
-    uint32_t scans;             /* scans accepted */
-    fgs_pose pose;              /* last registered pose */
-    fgs_pose last_odom;
-    int64_t last_stamp_us;
-    fgs_pose jump_odom;         /* odometry of the last rejected jump */
-    bool jump_pending;
-    uint32_t rejected;          /* updates refused for absurd odometry */
-    fgs_slam_step_info last;
-    /* scratch of the registration and the loop closure alike, each renders
-     * it before use: a local map of a few keyframes, and a keyframe's scan */
-    fgs_grid local;
-    uint8_t local_mem[FGS_LOOP_MAP_BYTES];
-    fgs_scan scan;
-    fgs_slam_loop loop;
-} fgs_slam;
+/* The SLAM state: ~250 KiB at the default capacities (Memory, above),
+ * allocated by the caller, best static. Its fields are no API (the layout
+ * is in internal/slam_state.h only so that the type is complete): read it
+ * through the functions below. */
+typedef struct fgs_slam fgs_slam;
+#include "internal/slam_state.h"
 
 FGS_API void fgs_slam_config_default(fgs_slam_config *cfg);
 /* 0 when the configuration is invalid. */
@@ -211,5 +171,11 @@ FGS_API void fgs_slam_finish(fgs_slam *s);
 FGS_API bool fgs_slam_busy(const fgs_slam *s);
 /* Surface type for the following scans (0 slippery .. 1 rough). */
 FGS_API fgs_result fgs_slam_set_surface(fgs_slam *s, fgs_real surface);
+/* The counters since init into *out (both must not be NULL). */
+FGS_API void fgs_slam_get_stats(const fgs_slam *s, fgs_slam_stats *out);
+/* The Fuzzy Predictor the step uses (s must not be NULL): after
+ * fgs_slam_init, give it another model with fgs_predictor_set_engine or
+ * fgs_predictor_load (predictor.h). */
+FGS_API fgs_predictor *fgs_slam_predictor(fgs_slam *s);
 
 #endif /* FGS_SLAM_H */

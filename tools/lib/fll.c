@@ -990,7 +990,7 @@ fgs_result fgs_fll_write_c(const fgs_fuzzy *f, const char *symbol, const char *s
         source ? source : "");
     put(&s, " * %u variables, %u rules. Use:\n", (unsigned)f->var_count, (unsigned)f->rule_count);
     put(&s, " *   extern const fgs_fuzzy_def %s;\n", symbol);
-    put(&s, " *   fgs_predictor_load(&slam.predictor, &%s);   (a Fuzzy Predictor model)\n", symbol);
+    put(&s, " *   fgs_predictor_load(fgs_slam_predictor(&slam), &%s);   (a Fuzzy Predictor model)\n", symbol);
     put(&s, " *   static fgs_fuzzy engine; fgs_fuzzy_load(&engine, &%s);   (any engine) */\n", symbol);
     put(&s, "#include \"fgslam/fuzzy.h\"\n\n");
     for (v = 0; v < f->var_count; v++) {
