@@ -200,12 +200,31 @@ check-core:
 	@python3 .ci/core.py check
 	@python3 .ci/core.py check --opt=-Os
 
-install: all
-	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include/fgslam $(DESTDIR)$(PREFIX)/lib/pkgconfig
+# make install: the core (libfgslam.a, its headers, fgslam.pc; builds with
+# the compiler alone) and the port (libfgslam-port.a, lms200.h p2os.h
+# serial.h, fgslam-port.pc; needs libserialport). install-core /
+# install-port: one of them (a board without libserialport: install-core).
+# No tool is built: zlib and stb are the tools' alone.
+FGS_PORT_H := include/fgslam/lms200.h include/fgslam/p2os.h include/fgslam/serial.h
+FGS_CORE_H := $(filter-out $(FGS_PORT_H),$(wildcard include/fgslam/*.h))
+FGS_VERSION = $(shell sed -n 's/^#define FGS_VERSION_STRING "\(.*\)"/\1/p' include/fgslam/config.h)
+fgs_pc = sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@CONF_CFLAGS@|$(if $(filter 1,$(FIXED)), -DFGS_FIXED=1)|' \
+    -e 's|@CONF_LIBS@|$(if $(filter 1,$(FIXED)),, -lm)|' -e 's|@VERSION@|$(FGS_VERSION)|' $(1) > $(2)
+
+install: install-core install-port
+
+install-core: $(LIB)
+	install -d $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/include/fgslam/internal
 	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/
-	install -m 644 include/fgslam/*.h $(DESTDIR)$(PREFIX)/include/fgslam/
-	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@CONF_CFLAGS@|$(if $(filter 1,$(FIXED)), -DFGS_FIXED=1)|' -e 's|@CONF_LIBS@|$(if $(filter 1,$(FIXED)),, -lm)|' -e "s|@VERSION@|$$(sed -n 's/^#define FGS_VERSION_STRING "\(.*\)"/\1/p' include/fgslam/config.h)|" \
-	    fgslam.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/fgslam.pc
+	install -m 644 $(FGS_CORE_H) $(DESTDIR)$(PREFIX)/include/fgslam/
+	install -m 644 include/fgslam/internal/*.h $(DESTDIR)$(PREFIX)/include/fgslam/internal/
+	$(call fgs_pc,fgslam.pc.in,$(DESTDIR)$(PREFIX)/lib/pkgconfig/fgslam.pc)
+
+install-port: $(PORTLIB)
+	install -d $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/include/fgslam
+	install -m 644 $(PORTLIB) $(DESTDIR)$(PREFIX)/lib/
+	install -m 644 $(FGS_PORT_H) $(DESTDIR)$(PREFIX)/include/fgslam/
+	$(call fgs_pc,fgslam-port.pc.in,$(DESTDIR)$(PREFIX)/lib/pkgconfig/fgslam-port.pc)
 
 clean:
 	rm -rf $(BUILD)
