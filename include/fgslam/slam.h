@@ -11,6 +11,8 @@
  *   fgs_slam_init(&slam, &cfg, mem, sizeof mem);
  *   for each scan: fgs_slam_update(&slam, &odometry_pose, &scan, &pose);
  *   fgs_slam_map(&slam) is the occupancy grid.
+ *   fgs_slam_last_step(&slam): what the last update did; fgs_slam_get_stats:
+ *   counters since init (keyframes thinned, map tiles, loops closed).
  *
  * The first scan seeds the map with the robot at the origin of the map frame
  * (the map's centre); every later pose is in that frame. A rejected input
