@@ -230,13 +230,25 @@ TILE_BYTES = 6656    # FGS_GRID_TILE_BYTES: 1.5 bytes a cell + 2 per 4 x 4 cells
 DEFAULT_EXTENT, DEFAULT_TILES, DEFAULT_KEYFRAMES = 16384, 1024, 2048  # fgs_slam_config_default
 
 
-def kf_bytes(sz, k):
+def kf_bytes(sz, k, beams=721):
     """The keyframe store and the pose graph's nodes for k keyframes (keyframes.h, graph.h): each keyframe's
     struct, ranges (2 B), index link (4) and bucket (4, buckets a power of two >= k), 44 bytes of nodes."""
     buckets = 16
     while buckets < k:
         buckets *= 2
-    return k * (sz["keyframe"] + 2 * 721 + 4 + 44) + 4 * buckets
+    return k * (sz["keyframe"] + 2 * beams + 4 + 44) + 4 * buckets
+
+
+# A board with 256 KiB of RAM (docs/targets.md): these capacities, a 256 x 256-cell map in 16 tiles,
+# 64 keyframes; fgs_slam + its buffer + the stack bound must fit.
+SMALL_BOARD = ["FGS_MAX_BEAMS=181", "FGS_GA_MAX_POP=64", "FGS_GA_MEMO=256", "FGS_GRAPH_MAX_EDGES=64",
+               "FGS_LOOP_MAP_CELLS=64"]
+SMALL_RAM = 256 * 1024
+
+
+def small_board_ram(target, stack):
+    sz = struct_sizes(target, SMALL_BOARD)
+    return sz["slam"] + kf_bytes(sz, 64, 181) + tiled_bytes(256, 256, 16) + stack
 
 
 def default_ram(sz):
@@ -329,6 +341,11 @@ def main():
                 bad.append("%s: fgs_slam_update needs %d bytes of stack, bound %d" % (t, depth, a.bound))
             print("%-17s %s: %d undefined symbols (%s), stack %d <= %d: %s" % (
                 t, what, len(und), " ".join(sorted(und)), depth, a.bound, "ok" if ok else "FAIL"))
+            small = small_board_ram(t, depth)
+            print("%-17s 256 KiB board (%s, 256 x 256 cells in 16 tiles, 64 keyframes): %.1f KiB: %s" % (
+                t, " ".join(SMALL_BOARD), small / 1024.0, "ok" if small <= SMALL_RAM else "FAIL"))
+            if small > SMALL_RAM:
+                bad.append("%s: the 256 KiB board configuration needs %d bytes" % (t, small))
         elif a.mode == "stack":
             depth, chain = deepest(out)
             print("%s (%s, %s): fgs_slam_update deepest chain %d bytes (bound %d)" % (t, what, a.opt, depth, a.bound))
