@@ -297,8 +297,9 @@ static void test_loop_closure_on_the_real_aces_loop(void **state)
         /* Without loops some seeds drift 0.3-1 m along the corridors (3 %
          * odometry scale the scans cannot see there); the loop must pull
          * every run back, and never cost the runs that did not drift. */
-        assert_true(with[LOOP_SEEDS / 2] < 0.08);
+        assert_true(with[LOOP_SEEDS / 2] < 0.07); /* float 0.042, fixed 0.053 m */
         assert_true(with[LOOP_SEEDS - 1] < 0.25);
+        assert_true(without[LOOP_SEEDS / 2] > 0.1); /* the excerpt needs its loop closed: 0.40 / 0.80 m */
         assert_true(mw <= mo + 0.015);
         assert_true(local[LOOP_SEEDS / 2] < 0.045); /* and the local error stays low */
     }
@@ -313,8 +314,10 @@ static void test_registration_stays_close_to_corrected_poses(void **state)
     double m, deg;
     (void)state;
     assert_int_equal(run(false, &m, &deg), SCANS);
-    assert_true(m < 0.045);
-    assert_true(deg < 0.6);
+    /* the position bound alone would not tell it from the odometry (0.019 m
+     * both: the corrupted steps are mostly turns); the heading does */
+    assert_true(m < 0.025);  /* float 0.0181, fixed 0.0187 m */
+    assert_true(deg < 0.4);  /* 0.249 / 0.263 deg; odometry alone 1.09 */
 }
 
 static void test_the_bound_is_one_odometry_alone_misses(void **state)
@@ -322,7 +325,7 @@ static void test_the_bound_is_one_odometry_alone_misses(void **state)
     double m, deg;
     (void)state;
     assert_int_equal(run(true, &m, &deg), SCANS);
-    assert_true(m > 0.045 || deg > 0.6);
+    assert_true(deg > 0.4); /* misses the registration's heading bound above */
 }
 
 int main(void)

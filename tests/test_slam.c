@@ -111,7 +111,12 @@ static void run_walk(int beams, double *max_pos_err, double *max_ang_err_deg, do
             n++;
         }
     }
-    *odo_err = hypot(w.ox - 5.0 - (w.tx + 2.4), w.oy - 7.0 - (w.ty + 1.3)); /* crude: frames differ by a rotation too */
+    {
+        /* the odometry's end pose in the map frame: its frame starts at
+         * (5, 7, 1.0 rad) where the truth's starts at (-2.4, -1.3, 0) */
+        double dx = w.ox - 5.0, dy = w.oy - 7.0, c = cos(-1.0), s = sin(-1.0);
+        *odo_err = hypot(c * dx - s * dy - (w.tx + 2.4), s * dx + c * dy - (w.ty + 1.3));
+    }
 }
 
 static void test_registration_beats_drifting_odometry(void **state)
@@ -119,8 +124,10 @@ static void test_registration_beats_drifting_odometry(void **state)
     double pe, ae, oe;
     (void)state;
     run_walk(181, &pe, &ae, &oe);
+    print_message("worst registration error %.3f m %.2f deg; odometry's at the end %.3f m\n", pe, ae, oe);
     assert_true(pe < 0.06);
     assert_true(ae < 1.0);
+    assert_true(oe > 10 * pe); /* the walk's odometry drifts: what the registration beats */
     assert_int_equal(slam_stats(&slam).scans, 1 + 2 * (15 + 3) + 2 * (8 + 3));
     /* 0.3 m steps: a keyframe every other step or so (0.5 m / 15 deg) */
     assert_true(fgs_slam_keyframe_count(&slam) >= 20 && fgs_slam_keyframe_count(&slam) <= 40);
