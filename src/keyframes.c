@@ -269,6 +269,20 @@ void fgs_kf_scan(const fgs_keyframe *k, fgs_scan *out)
     }
 }
 
+void fgs_kf_set_scan(fgs_keyframe *k, const fgs_scan *scan)
+{
+    uint16_t i;
+    k->count = scan->count;
+    k->angle_min_rad = scan->angle_min_rad;
+    k->angle_step_rad = scan->angle_step_rad;
+    k->range_max_m = scan->range_max_m;
+    k->mount = scan->mount;
+    k->stamp_us = scan->stamp_us;
+    for (i = 0; i < scan->count; i++) {
+        k->range_mm[i] = scan->range_mm[i];
+    }
+}
+
 void fgs_kf_render_hits(const fgs_kf_store *st, uint32_t from, uint32_t to, const fgs_pose *center,
                         fgs_real radius_m, fgs_grid *g, fgs_scan *scratch)
 {

@@ -168,17 +168,9 @@ static bool store_keyframe(fgs_slam *s, const fgs_pose *odom, const fgs_scan *sc
     k->id = s->scans;
     k->pose = s->pose;
     k->odom = *odom;
-    k->stamp_us = scan->stamp_us;
-    k->count = scan->count;
-    k->angle_min_rad = scan->angle_min_rad;
-    k->angle_step_rad = scan->angle_step_rad;
-    k->range_max_m = scan->range_max_m;
-    k->mount = scan->mount;
+    fgs_kf_set_scan(k, scan);
     k->thin = 0;
     k->in_map = true; /* the caller writes it into the map next */
-    for (i = 0; i < scan->count; i++) {
-        k->range_mm[i] = scan->range_mm[i];
-    }
     if (ga != NULL) {
         k->generations = ga->generations;
         k->fitness = ga->best_fitness;

@@ -110,6 +110,8 @@ FGS_API bool fgs_kf_query_next(const fgs_kf_store *st, fgs_kf_query *q, uint32_t
 FGS_API uint32_t fgs_kf_thin(fgs_kf_store *st, uint32_t want, uint32_t keep_newest, fgs_graph *g);
 /* A keyframe as a scan (geometry and ranges); out must hold FGS_MAX_BEAMS. */
 FGS_API void fgs_kf_scan(const fgs_keyframe *k, fgs_scan *out);
+/* The other way: a scan's geometry, stamp and ranges into keyframe k. */
+FGS_API void fgs_kf_set_scan(fgs_keyframe *k, const fgs_scan *scan);
 /* Adds the end points (hits only) of keyframes [from, to) within radius_m
  * of center (radius 0: all of them) to g. scratch: a scan buffer. */
 FGS_API void fgs_kf_render_hits(const fgs_kf_store *st, uint32_t from, uint32_t to, const fgs_pose *center,
