@@ -463,9 +463,15 @@ static void test_featureless_corridor_does_not_close_falsely(void **state)
     assert_int_equal(blind, 0);
     assert_int_equal(slam_stats(&slam).loop.corrections, 0);
     for (i = 0; i < slam_loop_graph(&slam)->count; i++) {
-        /* an accepted edge may only confirm the poses as they are */
+        /* an accepted edge may only confirm the poses as they are: what it
+         * says of its two keyframes is what their final poses say */
         const fgs_graph_edge *e = &slam_loop_graph(&slam)->edge[i];
-        (void)e;
+        uint32_t ia = fgs_kf_find(slam_kf_store(&slam), e->a), ib = fgs_kf_find(slam_kf_store(&slam), e->b);
+        fgs_pose rel;
+        if (ia == FGS_KF_NONE || ib == FGS_KF_NONE) continue;
+        fgs_pose_between(&fgs_slam_keyframe(&slam, ia)->pose, &fgs_slam_keyframe(&slam, ib)->pose, &rel);
+        assert_true(hypot(FGS_TO_DOUBLE(rel.x - e->z.x), FGS_TO_DOUBLE(rel.y - e->z.y)) < 0.1);
+        assert_true(fabs(FGS_TO_DOUBLE(fgs_angle_wrap(rel.theta - e->z.theta))) < 0.035);
     }
 }
 
